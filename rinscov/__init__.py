@@ -26,7 +26,7 @@ Units
 -----
 SI inside, always: seconds, metres, radians, rad/s, m/s^2, rad/sqrt(s),
 m/s/sqrt(s), dimensionless scale factors.  Only the file-loading layer
-(:mod:`rinscov.units`, :mod:`rinscov.modelfiles`) and the reports see other
+(:mod:`rinscov.io.units`, :mod:`rinscov.io.modelfiles`) and the reports see other
 units; they convert at the border.  Conversion constants carry their units in
 their names (``DEG_PER_H``: rad/s in one deg/h).
 

@@ -824,7 +824,7 @@ def _fusion_diagnosis(schedule, iv, a):
 
 # ======================================================= position criterion
 def _propagate_policy(schedule, imus, policy, at, latitude, scenario_kw):
-    from .propagate import propagate_scenario
+    from .linear.propagate import propagate_scenario
     from .scenario import Scenario
     sc = Scenario(name=f"{schedule.name}:{policy.name}", imus=tuple(imus), schedule=schedule, policy=policy,
                   latitude=float(latitude), duration=float(at), **scenario_kw)
@@ -834,7 +834,7 @@ def _propagate_policy(schedule, imus, policy, at, latitude, scenario_kw):
 
 def position_error(schedule, imus, policy, at=259200.0, latitude=math.radians(45.0), scenario_kw=None):
     """Horizontal position error of the fused navigation at time ``at`` (s)
-    for a policy, from :func:`rinscov.propagate.propagate_scenario` (static
+    for a policy, from :func:`rinscov.linear.propagate.propagate_scenario` (static
     vehicle): ``(deterministic |dr_h|, sqrt(var_E + var_N))``, m.
 
     Parameters

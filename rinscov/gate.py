@@ -16,10 +16,11 @@ import numpy as np
 
 from . import modulation
 from .earth import DEG, DEG_PER_H
+from .errors import RinscovError
 from .fusion import Selector
-from .modelfiles import ModelFileError, kind_of, load, load_imu
+from .io import ModelFileError, kind_of, load
+from .io.modelfiles import load_imu
 from .schemes import JointSchedule, Scheme, SchemeError
-from .units import UnitError
 
 
 @dataclass(frozen=True)
@@ -115,7 +116,7 @@ def check_files(paths, lat_deg=45.0):
                 rows = []
                 rep.errors.append((p, f"{p}: declares nothing to cancel (add a [cancels] table)"))
             rep.rows += rows
-        except (ModelFileError, SchemeError, UnitError) as exc:
+        except RinscovError as exc:
             rep.errors.append((p, str(exc)))
     return rep
 

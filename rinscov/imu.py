@@ -10,20 +10,15 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from .checks import vector3
+from .errors import RinscovError
+
 OFF_DIAGONAL = ((0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1))
 """Index pairs ``(sensor, input)`` of the six misalignment elements."""
 
 
-def _vec3(x, name):
-    a = np.array(x, dtype=float)
-    if a.shape == ():
-        a = np.full(3, float(a))
-    if a.shape != (3,):
-        raise ValueError(f"{name} must be a scalar or 3 values, got shape {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must be finite, got {a}")
-    a.setflags(write=False)
-    return a
+class ImuError(RinscovError):
+    """An IMU error set that cannot be used; the message says why."""
 
 
 def _mis(x, name):
@@ -31,9 +26,9 @@ def _mis(x, name):
     if a.shape == ():
         a = float(a) * (np.ones((3, 3)) - np.eye(3))
     if a.shape != (3, 3):
-        raise ValueError(f"{name} must be a scalar or a 3x3 matrix, got shape {a.shape}")
+        raise ImuError(f"{name} must be a scalar or a 3x3 matrix, got shape {a.shape}")
     if np.any(np.diag(a) != 0.0):
-        raise ValueError(f"{name} must have a zero diagonal (the diagonal is the scale factor), got {np.diag(a)}")
+        raise ImuError(f"{name} must have a zero diagonal (the diagonal is the scale factor), got {np.diag(a)}")
     a.setflags(write=False)
     return a
 
@@ -70,12 +65,12 @@ class SensorErrors:
 
     def __post_init__(self):
         for name in ("bias", "white", "scale", "asym", "bias_instability", "random_walk"):
-            object.__setattr__(self, name, _vec3(getattr(self, name), name))
+            object.__setattr__(self, name, vector3(getattr(self, name), name, ImuError))
         object.__setattr__(self, "misalignment", _mis(self.misalignment, "misalignment"))
         if np.any(self.white < 0) or np.any(self.bias_instability < 0) or np.any(self.random_walk < 0):
-            raise ValueError("noise densities and sigmas must not be negative")
+            raise ImuError("noise densities and sigmas must not be negative")
         if not self.correlation_time > 0:
-            raise ValueError("correlation_time must be positive")
+            raise ImuError("correlation_time must be positive")
 
     @property
     def deterministic(self):

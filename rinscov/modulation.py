@@ -66,6 +66,7 @@ from scipy.integrate import IntegrationWarning, quad
 from scipy.optimize import brentq
 
 from .earth import DEG, DEG_PER_H, gravity_n, omega_ie_n
+from .errors import RinscovError
 from .imu import PARAMETERS, SensorErrors
 from .schemes import Rotate, Scheme, SchemeError, Stop
 from .timeline import Timeline
@@ -86,6 +87,10 @@ ACCEL_MIN_SAMPLES = 64
 QUAD_EPSABS = 1e-16   # quad's absolute target per unit of input amplitude and of time
 
 
+class ModulationError(RinscovError):
+    """A modulation integral asked of terms, modes or places that do not exist."""
+
+
 def parse_claim(text):
     """``"gyro_bias_x@horizontal"`` -> ``("gyro_bias_x", (0, 1))``.
 
@@ -102,9 +107,9 @@ def parse_claim(text):
     term, _, comp = text.partition("@")
     comp = comp or "all"
     if term not in TERMS:
-        raise ValueError(f"unknown error term {term!r}; terms are {', '.join(TERMS)}")
+        raise ModulationError(f"unknown error term {term!r}; terms are {', '.join(TERMS)}")
     if comp not in COMPONENTS:
-        raise ValueError(f"unknown component selector {comp!r} in {text!r}; use "
+        raise ModulationError(f"unknown component selector {comp!r} in {text!r}; use "
                          f"{', '.join('@' + c for c in COMPONENTS)}")
     return term, COMPONENTS[comp]
 
@@ -124,7 +129,7 @@ class Term:
 def term_info(name):
     """:class:`Term` of a term name; unknown names raise ``ValueError``."""
     if name not in TERMS:
-        raise ValueError(f"unknown error term {name!r}; terms are {', '.join(TERMS)}")
+        raise ModulationError(f"unknown error term {name!r}; terms are {', '.join(TERMS)}")
     sensor, kind, ax = name.split("_")
     i = "xyz".index(ax[0])
     if kind == "bias":
@@ -139,7 +144,7 @@ def term_info(name):
 # ------------------------------------------------------------------ inputs
 def _check_mode(mode):
     if mode not in MODES:
-        raise ValueError(f"unknown mode {mode!r}; modes are {', '.join(MODES)}")
+        raise ModulationError(f"unknown mode {mode!r}; modes are {', '.join(MODES)}")
 
 
 def _check_C_nb(C_nb):
@@ -147,16 +152,16 @@ def _check_C_nb(C_nb):
         return np.eye(3)
     C = np.asarray(C_nb, dtype=float)
     if C.shape != (3, 3) or not np.all(np.isfinite(C)):
-        raise ValueError(f"C_nb must be a finite 3x3 matrix, got shape {C.shape}")
+        raise ModulationError(f"C_nb must be a finite 3x3 matrix, got shape {C.shape}")
     if np.max(np.abs(C.T @ C - np.eye(3))) > 1e-9 or np.linalg.det(C) < 0:
-        raise ValueError("C_nb must be a rotation matrix (orthonormal, det +1)")
+        raise ModulationError("C_nb must be a rotation matrix (orthonormal, det +1)")
     return C
 
 
 def _check_lat(lat):
     lat = float(lat)
     if not (math.isfinite(lat) and abs(lat) <= 0.5 * math.pi + 1e-12):
-        raise ValueError(f"latitude must be in [-pi/2, pi/2] rad, got {lat!r}")
+        raise ModulationError(f"latitude must be in [-pi/2, pi/2] rad, got {lat!r}")
     return lat
 
 
@@ -199,7 +204,7 @@ def _interval(tl, t_a, t_b):
     t_a = tl.lag if t_a is None else float(t_a)
     t_b = t_a + tl.period if t_b is None else float(t_b)
     if not (math.isfinite(t_a) and math.isfinite(t_b)) or t_b < t_a:
-        raise ValueError(f"need finite t_a <= t_b, got [{t_a}, {t_b}] s")
+        raise ModulationError(f"need finite t_a <= t_b, got [{t_a}, {t_b}] s")
     return t_a, t_b
 
 
@@ -440,9 +445,9 @@ def input_magnitude_integrals(timeline, t_a=None, t_b=None, lat=0.0, C_nb=None, 
 
 def _weighted(selector, imu, lat, C_nb, mode, terms, n_cycles):
     if not 0 <= int(imu) < selector.n_imu:
-        raise ValueError(f"IMU index {imu} outside 0..{selector.n_imu - 1} (indices count from 0)")
+        raise ModulationError(f"IMU index {imu} outside 0..{selector.n_imu - 1} (indices count from 0)")
     if int(n_cycles) != n_cycles or n_cycles < 1:
-        raise ValueError(f"n_cycles must be a positive integer, got {n_cycles!r}")
+        raise ModulationError(f"n_cycles must be a positive integer, got {n_cycles!r}")
     _check_mode(mode)
     tl = selector.timelines[int(imu)]
     T = selector.period
@@ -728,7 +733,7 @@ def equivalent_drift(integrals, period):
     dict term -> (3,) array
     """
     if not period > 0:
-        raise ValueError(f"period must be positive, got {period!r}")
+        raise ModulationError(f"period must be positive, got {period!r}")
     return {t: np.asarray(v, dtype=float) / period for t, v in integrals.items()}
 
 
@@ -961,7 +966,7 @@ def derive_dwells(scheme: Scheme, null):
     for claim in null:
         term, comps = parse_claim(claim)
         if "_bias_" not in term:
-            raise ValueError(f"dwells can only be derived to null bias terms, not {term!r}")
+            raise ModulationError(f"dwells can only be derived to null bias terms, not {term!r}")
         rows.append(("xyz".index(term[-1]), comps))
     # C_bp at a stop does not depend on any dwell: build with unit dwells
     unit = scheme.with_dwells({s: 1.0 for s in syms})

@@ -1,9 +1,9 @@
 """Scenarios: what is analysed (IMUs, rotation, place, motion, aiding, time).
 
 A :class:`Scenario` is the complete, SI-valued input of the linear error
-analysis (:mod:`rinscov.propagate`, :mod:`rinscov.budget`) and of the
+analysis (:mod:`rinscov.linear.propagate`, :mod:`rinscov.linear.budget`) and of the
 nonlinear truth simulation.  It is a frozen dataclass; scenario files are
-read into it by :mod:`rinscov.scenariofiles`.
+read into it by :mod:`rinscov.io.scenariofiles`.
 
 Vehicle motion (:class:`VehicleMotion`)
 ---------------------------------------
@@ -39,7 +39,7 @@ Vertical channel (:class:`VerticalChannel`)
 
 Aiding (:class:`Aiding`)
 ------------------------
-Optional Kalman-filter aiding for :mod:`rinscov.kalman`: periodic
+Optional Kalman-filter aiding for :mod:`rinscov.linear.kalman`: periodic
 :class:`Measurement` updates (position fixes, zero velocity at mooring,
 depth) and the :class:`FilterModel` the filter assumes (by default the true
 model; otherwise a consider analysis gives the true covariance of the
@@ -50,6 +50,8 @@ import math
 
 import numpy as np
 
+from .checks import vector3
+from .errors import RinscovError
 from .frames import dcm_from_euler_enu
 from .imu import ImuErrors
 from .schemes import FusionTable, JointSchedule, Scheme
@@ -57,18 +59,8 @@ from .schemes import FusionTable, JointSchedule, Scheme
 VERTICAL_MODES = ("fixed", "free", "damped")
 
 
-class ScenarioError(ValueError):
+class ScenarioError(RinscovError):
     """A scenario that cannot be analysed; the message says why."""
-
-
-def _vec3(x, name):
-    a = np.array(x, dtype=float)
-    if a.shape == ():
-        a = np.full(3, float(a))
-    if a.shape != (3,) or not np.all(np.isfinite(a)):
-        raise ScenarioError(f"{name} must be a scalar or 3 finite values, got {x!r}")
-    a.setflags(write=False)
-    return a
 
 
 @dataclass(frozen=True)
@@ -205,7 +197,7 @@ class InitialErrors:
 
     def __post_init__(self):
         for k in ("attitude", "velocity", "position"):
-            object.__setattr__(self, k, _vec3(getattr(self, k), f"initial {k}"))
+            object.__setattr__(self, k, vector3(getattr(self, k), f"initial {k}", ScenarioError))
 
     @property
     def vector(self):
@@ -345,7 +337,7 @@ class FilterModel:
 
 @dataclass(frozen=True)
 class Aiding:
-    """Aiding of the navigation by a Kalman filter (see :mod:`rinscov.kalman`).
+    """Aiding of the navigation by a Kalman filter (see :mod:`rinscov.linear.kalman`).
 
     Parameters
     ----------
@@ -391,14 +383,14 @@ class Scenario:
     vertical : VerticalChannel
     initial : InitialErrors
     output_step : float or None, s, spacing of the output times of
-        :func:`rinscov.propagate.propagate_scenario` (None: 60 s)
+        :func:`rinscov.linear.propagate.propagate_scenario` (None: 60 s)
     budget_times : tuple of float, s
     gauss_markov : bool, add first-order Gauss-Markov bias states where an
         IMU gives a non-zero ``bias_instability``
     description : str
-    aiding : Aiding or None, Kalman-filter aiding (:mod:`rinscov.kalman`);
-        the propagations of :mod:`rinscov.propagate` and
-        :mod:`rinscov.budget` ignore it (free inertial)
+    aiding : Aiding or None, Kalman-filter aiding (:mod:`rinscov.linear.kalman`);
+        the propagations of :mod:`rinscov.linear.propagate` and
+        :mod:`rinscov.linear.budget` ignore it (free inertial)
     """
     name: str
     imus: tuple

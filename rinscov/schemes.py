@@ -4,15 +4,17 @@ A :class:`Scheme` is the ordered list of segments of one rotation cycle of one
 IMU mount; a :class:`JointSchedule` is several schemes run together with lags
 (the two-RINS joint scheme of the paper, section 3).  Everything here is SI
 (rad, rad/s, rad/s^2, s); file loading and units live in
-:mod:`rinscov.modelfiles`.
+:mod:`rinscov.io.modelfiles`.
 """
 from dataclasses import dataclass, field, replace
 import math
 
 import numpy as np
 
+from .errors import RinscovError
 
-class SchemeError(ValueError):
+
+class SchemeError(RinscovError):
     """A scheme or schedule that is not physically meaningful."""
 
 

@@ -56,7 +56,7 @@ def truth_of_scenario(sc, sample_rate=10.0, noise=False, seed=0, duration=None, 
     -------
     dict with ``t`` (n,) s and ``y`` (n, 9): position (m), velocity (m/s),
     attitude phi (rad) errors, ENU, in the order of
-    :data:`rinscov.errormodel.OUTPUTS`; ``meta`` the run's metadata.
+    :data:`rinscov.linear.errormodel.OUTPUTS`; ``meta`` the run's metadata.
     """
     from .truth.simulate import simulate
     cfg = config_from_scenario(sc, sample_rate=sample_rate, noise=noise, seed=seed, duration=duration,

@@ -23,7 +23,6 @@ paper prints.
 from dataclasses import dataclass
 from fractions import Fraction
 import math
-import os
 
 import sympy as sp
 
@@ -316,21 +315,18 @@ def symbolic_table(scheme):
     return out
 
 
-def _models_dir(models_dir):
-    if models_dir is not None:
-        return models_dir
-    return os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "models", "schemes")
-
-
-def paper_equations(models_dir=None):
-    """The paper's closed-form results recomputed from the scheme files.
+def paper_equations(cont, six, joint):
+    """The paper's closed-form results recomputed from its schemes.
 
     Parameters
     ----------
-    models_dir : str, optional
-        Folder with ``continuous.toml``, ``six_position.toml`` and
-        ``joint_six_position.toml`` (default: the repository's
-        ``models/schemes``).
+    cont : Scheme
+        Continuous rotation about z (``models/schemes/continuous.toml``).
+    six : Scheme
+        The 6-position scheme (``six_position.toml``).
+    joint : JointSchedule
+        The joint two-IMU schedule (``joint_six_position.toml``) with its
+        ``paper`` fusion table.
 
     Returns
     -------
@@ -338,12 +334,6 @@ def paper_equations(models_dir=None):
     sympy Matrix (3, 1) rinscov derives, ``printed`` the paper's result.
     """
     from .fusion import Selector
-    from .modelfiles import load            # an analysis module: it reads the paper's scheme files
-
-    d = _models_dir(models_dir)
-    cont = load(os.path.join(d, "continuous.toml"))
-    six = load(os.path.join(d, "six_position.toml"))
-    joint = load(os.path.join(d, "joint_six_position.toml"))
     eps = bias_vector("gyro")
     ex, ey, ez = eps
     w = OMEGA

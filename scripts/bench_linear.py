@@ -18,8 +18,8 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
 
-from rinscov.modelfiles import load                 # noqa: E402
-from rinscov.propagate import propagate_scenario    # noqa: E402
+from rinscov.io import load  # noqa: E402
+from rinscov.linear.propagate import propagate_scenario  # noqa: E402
 
 
 def main(argv=None):

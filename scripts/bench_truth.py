@@ -14,7 +14,7 @@ Prints (and with ``--json PATH`` writes):
   closed form and against a refined quadrature);
 * the agreement with pyins over 24 h on constant biases;
 * with ``--linear``: the cross-check against the linear model
-  (:func:`rinscov.propagate.propagate_scenario`, phi form) for every built-in
+  (:func:`rinscov.linear.propagate.propagate_scenario`, phi form) for every built-in
   scenario without aiding, deterministic errors, truth at 100 Hz, full
   duration (the issue's rule: position within 1 % or 10 m, attitude within
   1 % or 0.05 arcsec).
@@ -35,15 +35,17 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, ROOT)
+sys.path.insert(0, os.path.join(ROOT, "tests"))   # the python-ins reference
 
-from rinscov import modelfiles                                   # noqa: E402
+from rinscov import io as modelfiles  # noqa: E402
 from rinscov.earth import ARCSEC, DEG, DEG_PER_H, NMI            # noqa: E402
 from rinscov.imu import ImuErrors, SensorErrors                  # noqa: E402
 from rinscov.timeline import Timeline                            # noqa: E402
 from rinscov.truth import Motion, TruthConfig, simulate          # noqa: E402
-from rinscov.truth.crosscheck import compare_with_pyins          # noqa: E402
 from rinscov.truth.imugen import sensor_data                     # noqa: E402
 from rinscov.truth.simulate import _Run                          # noqa: E402
+
+from pyins_reference import compare_with_pyins                   # noqa: E402
 
 LAT = 30.0 * DEG
 H72 = 72 * 3600.0
@@ -111,8 +113,8 @@ def generation_accuracy(six):
 def linear_cross_check(quick):
     """Truth against the linear model for the built-in scenarios."""
     import glob
-    from rinscov.propagate import propagate_scenario
-    from rinscov.scenariofiles import load_scenario
+    from rinscov.linear.propagate import propagate_scenario
+    from rinscov.io.scenariofiles import load_scenario
     from rinscov.simulation import config_from_scenario
     from rinscov.truth import cross_check
     rows = {}

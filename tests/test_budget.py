@@ -8,9 +8,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from rinscov import earth, modelfiles
-from rinscov.budget import (budget_scenario, reproduction_markdown, reproduction_table,
-                            with_asymmetry_convention)
+from rinscov import earth
+from rinscov import io as modelfiles
+from rinscov.linear.budget import budget_scenario, reproduction_markdown, reproduction_table, with_asymmetry_convention
 from rinscov.scenario import InitialErrors, Scenario
 
 MODELS = "models"

@@ -1,7 +1,7 @@
 """The linear model against the nonlinear truth simulator (issue 4 item 5).
 
 Two independently written computations of the same errors: the psi-angle
-linear model (rinscov.propagate) and the full strapdown mechanisation with
+linear model (rinscov.linear.propagate) and the full strapdown mechanisation with
 errors injected in the rotating IMU frame (rinscov.truth).  Deterministic
 errors only (the paper's stated values, no noise).  Tolerance of the issue:
 position within 1 % of the error or 10 m, attitude within 1 % or 0.05 arcsec.
@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from rinscov.earth import ARCSEC
-from rinscov.modelfiles import load
-from rinscov.propagate import propagate_scenario
+from rinscov.io import load
+from rinscov.linear.propagate import propagate_scenario
 from rinscov.simulation import config_from_scenario
 from rinscov.truth.crosscheck import cross_check
 

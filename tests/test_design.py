@@ -9,7 +9,7 @@ from scipy.integrate import cumulative_trapezoid
 
 from rinscov import design
 from rinscov.fusion import Selector
-from rinscov.modelfiles import load
+from rinscov.io import load
 from rinscov.schemes import JointSchedule, Rotate, Scheme, SchemeError, Stop
 from rinscov.timeline import Timeline
 

@@ -14,9 +14,9 @@ PARAMETER_MODULES = [
     "rinscov." + name
     for name in (
         "earth", "frames", "imu", "schemes", "timeline", "fusion", "modulation",
-        "errormodel", "propagate", "budget", "scenario", "design", "modes",
-        "outputfusion", "kalman", "simulation", "units", "modelfiles",
-        "scenariofiles", "gate", "symbolic",
+        "linear.errormodel", "linear.propagate", "linear.budget", "scenario", "design", "linear.modes",
+        "linear.outputfusion", "linear.kalman", "simulation", "io.units", "io.modelfiles",
+        "io.scenariofiles", "io.tables", "io.builtin", "gate", "symbolic", "checks", "errors",
     )
 ]
 

@@ -5,7 +5,7 @@ import pytest
 
 from conftest import model
 from rinscov.earth import DEG
-from rinscov.modelfiles import load
+from rinscov.io import load
 from rinscov.modulation import derive_dwells, term_integrals
 from rinscov.schemes import Rotate, Scheme, SchemeError, Stop
 

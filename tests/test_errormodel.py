@@ -5,11 +5,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from rinscov import earth, modelfiles
-from rinscov.errormodel import ErrorModel, ModelError, NAV_PHI, NAV_PSI, input_matrix
+from rinscov import earth
+from rinscov import io as modelfiles
+from rinscov.linear.errormodel import ErrorModel, ModelError, NAV_PHI, NAV_PSI, input_matrix
 from rinscov.frames import skew
 from rinscov.imu import ImuErrors, PARAMETERS, SensorErrors
-from rinscov.propagate import propagate_scenario
+from rinscov.linear.propagate import propagate_scenario
 from rinscov.scenario import (InitialErrors, Scenario, ScenarioError, VehicleMotion,
                               VerticalChannel)
 

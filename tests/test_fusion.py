@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from rinscov.fusion import Selector, WeightedPolicy
-from rinscov.modelfiles import load
+from rinscov.io import load
 from rinscov.schemes import FusionTable, SchemeError
 
 from conftest import model

@@ -10,17 +10,17 @@ from filterpy.kalman import KalmanFilter
 from scipy.linalg import expm, solve_discrete_are
 from scipy.stats import chi2
 
-from rinscov import earth, modelfiles
-from rinscov.errormodel import ErrorModel, _dgravity
+from rinscov import earth
+from rinscov import io as modelfiles
+from rinscov.linear.errormodel import ErrorModel, _dgravity
 from rinscov.imu import ImuErrors, SensorErrors
-from rinscov.modelfiles import ModelFileError
-from rinscov.propagate import Propagator
+from rinscov.io.modelfiles import ModelFileError
+from rinscov.linear.propagate import Propagator
 from rinscov.scenario import (Aiding, FilterModel, InitialErrors, Measurement, Scenario, ScenarioError,
                               VerticalChannel)
-from rinscov.scenariofiles import load_scenario
-from rinscov import kalman
-from rinscov.kalman import (JointStep, KalmanError, consider_joint, embedding_matrix, filter_scenario,
-                            fix_interval_table, joseph, kalman_gain, kalman_scenario, optimal_update)
+from rinscov.io.scenariofiles import load_scenario
+from rinscov.linear import kalman
+from rinscov.linear.kalman import JointStep, KalmanError, consider_joint, embedding_matrix, filter_scenario, fix_interval_table, joseph, kalman_gain, kalman_scenario, optimal_update
 
 MODELS = "models"
 H1 = 3600.0
@@ -237,7 +237,7 @@ def _meas(Ho, t):
 
 
 def test_consider_equals_joint_system(mismatched):
-    """The consider recursion of rinscov.kalman (true propagation, Joseph
+    """The consider recursion of rinscov.linear.kalman (true propagation, Joseph
     update with the filter's gain embedded by state name) against the
     joint (true state, filter estimate) system on the discrete matrices,
     which needs no assumption on the two models: same true and believed
@@ -497,7 +497,7 @@ def test_psi_and_phi_forms_agree(files):
     position and velocity errors in both forms), so the aided covariances of
     the psi and phi formulations agree (to 1e-9 relative).  No initial
     position error: the phi form maps the initial sigmas state by state,
-    which is exact only then (rinscov.errormodel.ErrorModel.initial_sigma)."""
+    which is exact only then (rinscov.linear.errormodel.ErrorModel.initial_sigma)."""
     sc = small(files, initial=InitialErrors(attitude=2e-5, velocity=0.05))
     aid = Aiding((Measurement("position", 10.0, H1), Measurement("zero_velocity", 0.02, 600.0)))
     t = np.arange(0.0, 4 * H1 + 1, 600.0)

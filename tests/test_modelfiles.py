@@ -7,9 +7,9 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from rinscov.earth import ARCSEC, DEG, DEG_PER_H, DEG_PER_SQRT_H, G0
-from rinscov.modelfiles import ModelFileError, load
+from rinscov.io import ModelFileError, load
 from rinscov.schemes import Rotate, Stop, from_psins_rows
-from rinscov.units import UnitError, parse
+from rinscov.io.units import UnitError, parse
 
 from conftest import model
 

@@ -7,11 +7,12 @@ import math
 import numpy as np
 import pytest
 
-from rinscov import earth, modes
-from rinscov.design_cli import modes_report
+from rinscov import earth
+from rinscov.linear import modes
+from rinscov.cli.design import modes_report
 from rinscov.frames import skew
 from rinscov.fusion import Selector
-from rinscov.modelfiles import load
+from rinscov.io import load
 from rinscov.timeline import Timeline
 
 from conftest import model

@@ -15,7 +15,7 @@ from rinscov import modulation as md
 from rinscov.earth import DEG, DEG_PER_H, OMEGA_IE, gravity
 from rinscov.frames import dcm_from_euler_enu, rodrigues_split, rotation
 from rinscov.fusion import Selector
-from rinscov.modelfiles import load
+from rinscov.io import load
 from rinscov.schemes import Rotate, Scheme, Stop, from_psins_rows
 from rinscov.timeline import Timeline
 

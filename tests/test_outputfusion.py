@@ -6,10 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from rinscov import outputfusion as of
-from rinscov.errormodel import ErrorModel
-from rinscov.modelfiles import load
-from rinscov.propagate import run
+from rinscov.linear import outputfusion as of
+from rinscov.linear.errormodel import ErrorModel
+from rinscov.io import load
+from rinscov.linear.propagate import run
 from rinscov.scenario import Scenario
 from rinscov.schemes import JointSchedule
 from rinscov.timeline import Timeline
@@ -71,7 +71,7 @@ def test_filter_against_batch_conditioning(joint, imus):
     """Noise-free IMUs, three position-difference measurements every 600 s:
     the filter's posterior variance of INS 1's position equals the Gaussian
     conditioning of the batch of measurements on the initial constants, with
-    the transitions taken from rinscov.propagate."""
+    the transitions taken from rinscov.linear.propagate."""
     quiet = tuple(i.without_noise() for i in imus)
     times = (1800.0,)
     r = of.output_fusion(joint, quiet, LAT, times=times, interval=600.0, joint_policies=())

@@ -6,10 +6,11 @@ import pytest
 from scipy.integrate import quad_vec
 from scipy.linalg import expm
 
-from rinscov import earth, modelfiles
-from rinscov.errormodel import ErrorModel
+from rinscov import earth
+from rinscov import io as modelfiles
+from rinscov.linear.errormodel import ErrorModel
 from rinscov.imu import ImuErrors, SensorErrors
-from rinscov.propagate import (PropagationError, Propagator, UpdateEvent, propagate_scenario)
+from rinscov.linear.propagate import PropagationError, Propagator, UpdateEvent, propagate_scenario
 from rinscov.scenario import InitialErrors, Scenario
 
 MODELS = "models"

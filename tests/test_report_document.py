@@ -5,7 +5,8 @@ import os
 import numpy as np
 import pytest
 
-from rinscov.report.document import Figure, Section, Table, write_atomic, write_report
+from rinscov.atomic import write_atomic
+from rinscov.report.document import Figure, Section, Table, write_report
 
 from browser import chromium_path
 

@@ -6,10 +6,12 @@ import os
 import numpy as np
 import pytest
 
-from rinscov import earth, modelfiles
-from rinscov.modelfiles import ModelFileError
+from rinscov import earth
+from rinscov import io as modelfiles
+from rinscov.io.modelfiles import ModelFileError
 from rinscov.scenario import Scenario
-from rinscov.scenariofiles import PAPER_SCENARIOS, load_scenario, paper_scenarios
+from rinscov.io.builtin import PAPER_SCENARIOS, paper_scenarios
+from rinscov.io.scenariofiles import load_scenario
 
 SCEN = "models/scenarios"
 

@@ -10,13 +10,15 @@ import sympy as sp
 from conftest import model
 from rinscov import modulation as md, symbolic as sy
 from rinscov.earth import DEG
-from rinscov.modelfiles import load
+from rinscov.io import load
 from rinscov.schemes import Rotate, Scheme, SchemeError, Stop
+
+PAPER_SCHEMES = tuple(load(model("schemes", f + ".toml")) for f in ("continuous", "six_position", "joint_six_position"))
 
 
 @pytest.fixture(scope="module")
 def equations():
-    return {eq: (desc, c, p) for eq, desc, c, p in sy.paper_equations(model("schemes"))}
+    return {eq: (desc, c, p) for eq, desc, c, p in sy.paper_equations(*PAPER_SCHEMES)}
 
 
 def _check(equations, eq):
@@ -25,7 +27,7 @@ def _check(equations, eq):
 
 
 def test_equation_list_is_ordered():
-    assert [e[0] for e in sy.paper_equations(model("schemes"))] == [12, 13, 16, 17, 18, 21, 22]
+    assert [e[0] for e in sy.paper_equations(*PAPER_SCHEMES)] == [12, 13, 16, 17, 18, 21, 22]
 
 
 def test_eq12_strapdown(equations):

@@ -7,7 +7,7 @@ from hypothesis import given, settings, strategies as st
 from scipy.integrate import quad
 
 from rinscov.frames import skew
-from rinscov.modelfiles import load
+from rinscov.io import load
 from rinscov.schemes import Rotate, Scheme, SchemeError, Stop
 from rinscov.timeline import Timeline
 

@@ -17,7 +17,9 @@ from rinscov.earth import ARCSEC, DEG, DEG_PER_H, G0
 from rinscov.imu import ImuErrors, SensorErrors
 from rinscov.schemes import Rotate, Scheme, Stop
 from rinscov.truth import Motion, TruthConfig, cross_check, simulate
-from rinscov.truth.crosscheck import compare_with_pyins, linearity
+from rinscov.truth.crosscheck import linearity
+
+from pyins_reference import compare_with_pyins
 
 LAT = 30.0 * DEG
 

@@ -5,6 +5,8 @@ import os
 import numpy as np
 import pytest
 
+from rinscov.atomic import OutputError
+
 from rinscov.earth import DEG
 from rinscov.imu import ImuErrors, SensorErrors
 from rinscov.truth import MonteCarloResult, ResultFileError, TruthConfig, TruthResult, simulate
@@ -50,8 +52,9 @@ def test_failed_write_keeps_the_old_file(tmp_path, result, monkeypatch, ext):
             fh.write(b"half a file")
         raise OSError("disk full")
     monkeypatch.setattr(R, "_write_netcdf" if ext == ".nc" else "_write_mat", broken)
-    with pytest.raises(OSError, match="disk full"):
+    with pytest.raises(OutputError, match="disk full") as err:
         result.save(p)
+    assert err.value.file == str(p)          # the target is named, not the temporary file
     assert p.read_bytes() == before
     assert sorted(os.listdir(tmp_path)) == [p.name]
 
@@ -59,7 +62,7 @@ def test_failed_write_keeps_the_old_file(tmp_path, result, monkeypatch, ext):
 def test_bad_paths(tmp_path, result):
     with pytest.raises(ResultFileError, match="unknown result format"):
         result.save(tmp_path / "run.csv")
-    with pytest.raises(ResultFileError, match="does not exist"):
+    with pytest.raises(OutputError, match="does not exist"):
         result.save(tmp_path / "nowhere" / "run.nc")
     with pytest.raises(ResultFileError, match="no such file"):
         TruthResult.load(tmp_path / "missing.nc")

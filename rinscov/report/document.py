@@ -12,10 +12,11 @@ import html
 import io
 import json
 import os
-import tempfile
 from dataclasses import dataclass, field
 
 import jinja2
+
+from ..atomic import write_atomic
 
 
 @dataclass
@@ -53,28 +54,6 @@ class Pre:
 class Section:
     title: str
     blocks: list = field(default_factory=list)
-
-
-def write_atomic(path, data, mode="w"):
-    """Write ``data`` (str or bytes) to ``path`` atomically; the directory
-    must exist (a missing one is an error, never created silently)."""
-    d = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(d):
-        raise FileNotFoundError(2, "no such directory", d)
-    fd, tmp = tempfile.mkstemp(dir=d, prefix=".tmp-", suffix=os.path.basename(path))
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)     # mkstemp makes 0600 files; give the usual permissions
-    try:
-        with os.fdopen(fd, mode + ("b" if isinstance(data, bytes) else ""),
-                       **({} if isinstance(data, bytes) else {"encoding": "utf-8"})) as fh:
-            fh.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
 
 
 def to_markdown(title, sections, meta=""):

@@ -95,7 +95,7 @@ def save_png(fig, path):
     """Write ``fig`` as PNG to ``path`` atomically; closes the figure."""
     import io
 
-    from .document import write_atomic
+    from ..atomic import write_atomic
     buf = io.BytesIO()
     try:
         fig.savefig(buf, dpi=110, format="png")

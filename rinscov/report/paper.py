@@ -18,12 +18,11 @@ import time
 import numpy as np
 
 from .. import __version__, earth
-from ..modelfiles import load
+from ..io import builtin, load
 from .document import Figure, Pre, Section, Table, write_atomic, write_report
 
 PACKAGE = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-ROOT = os.path.dirname(PACKAGE)
-MODELS = os.path.join(ROOT, "models")
+MODELS = str(builtin.models_dir())
 HOUR = 3600.0
 PAPER_HEADLINE = {"single": 2.3, "joint": 0.7}
 TRUTH_RATE_HZ = 100.0    # IMU sample rate of the report's truth runs
@@ -69,18 +68,17 @@ def _scenario_path(key):
 
 
 def cache_key(extra=()):
-    """sha256 of the package source, every model file and ``extra``."""
+    """sha256 of the package source, every built-in model file and ``extra``."""
     h = hashlib.sha256()
-    for base in (PACKAGE, MODELS):
-        for dirpath, _, files in sorted(os.walk(base)):
-            if "__pycache__" in dirpath:
-                continue
-            for f in sorted(files):
-                if f.endswith((".py", ".toml")):
-                    p = os.path.join(dirpath, f)
-                    h.update(os.path.relpath(p, ROOT).encode())
-                    with open(p, "rb") as fh:
-                        h.update(fh.read())
+    for dirpath, _, files in sorted(os.walk(PACKAGE)):   # the built-in models are inside the package
+        if "__pycache__" in dirpath:
+            continue
+        for f in sorted(files):
+            if f.endswith((".py", ".toml")):
+                p = os.path.join(dirpath, f)
+                h.update(os.path.relpath(p, PACKAGE).encode())
+                with open(p, "rb") as fh:
+                    h.update(fh.read())
     h.update(repr(extra).encode())
     return h.hexdigest()[:16]
 
@@ -92,7 +90,9 @@ def _modulation_tables():
     from .. import symbolic
     from ..timeline import Timeline
     eqs = []
-    for number, desc, computed, printed in symbolic.paper_equations():
+    cont, six, joint = (load(os.path.join(MODELS, "schemes", f + ".toml"))
+                        for f in ("continuous", "six_position", "joint_six_position"))
+    for number, desc, computed, printed in symbolic.paper_equations(cont, six, joint):
         diff = symbolic.sp.simplify(computed - printed)
         eqs.append([f"({number})", desc, str(list(computed)), str(list(printed)),
                     "equal" if diff == symbolic.sp.zeros(*diff.shape) else f"differs: {diff}"])
@@ -152,7 +152,7 @@ def _linear_runs(scenarios, progress):
     The 72 h grid is a whole number of rotation cycles per point (about 10
     min), so that the fast path needs no ripple inside the cycle; the 30 min
     curves show the ripple."""
-    from ..propagate import propagate_scenario
+    from ..linear.propagate import propagate_scenario
     out = {}
     for key, sc in scenarios.items():
         T = sc.period or 600.0
@@ -170,12 +170,12 @@ def _linear_runs(scenarios, progress):
 
 
 def _budgets(scenarios):
-    from ..budget import budget_scenario
+    from ..linear.budget import budget_scenario
     return {k: budget_scenario(scenarios[k]) for k in ("4pos_imu1", "6pos_imu1", "joint_paper")}
 
 
 def _reproduction(scenarios):
-    from ..budget import reproduction_table
+    from ..linear.budget import reproduction_table
     keys = ("4pos_imu1", "6pos_imu1", "6pos_imu2", "joint_paper", "joint_hold")
     return reproduction_table({LABELS[k]: scenarios[k] for k in keys})
 
@@ -183,7 +183,7 @@ def _reproduction(scenarios):
 def _variant(sc, what):
     """A scenario with one unstated assumption changed."""
     from dataclasses import replace
-    from ..budget import with_asymmetry_convention
+    from ..linear.budget import with_asymmetry_convention
 
     def imus(fn):
         return replace(sc, imus=tuple(fn(i) for i in sc.imus))
@@ -213,7 +213,7 @@ SENSITIVITY = ("base", "full-difference", "z-gyro bias negative", "asymmetry neg
 def _sensitivity(scenarios):
     """72 h horizontal error (deterministic, 1-sigma) of the single 6-position
     IMU 1 and the joint scheme under each changed assumption."""
-    from ..propagate import propagate_scenario
+    from ..linear.propagate import propagate_scenario
     rows = []
     for what in SENSITIVITY:
         row = [what]
@@ -281,7 +281,7 @@ def _linear_at_truth(scenarios, truth):
     """Deterministic linear errors at the truth runs' output times (1 s steps:
     on an output grid that is not a multiple of the cycle, stepping beats the
     fast path)."""
-    from ..propagate import propagate_scenario
+    from ..linear.propagate import propagate_scenario
     if not truth:
         return None
     out = {}
@@ -299,9 +299,10 @@ MC_RUNS, MC_HOURS, MC_RATE_HZ, MC_SEED = 60, 24.0, 10.0, 2026
 def _monte_carlo(scenarios):
     """Monte Carlo of the truth simulator (errors drawn with the stated values
     as sigmas, plus the noises) against the linear covariance at 24 h."""
-    from ..propagate import propagate_scenario
+    from ..linear.propagate import propagate_scenario
     from ..simulation import config_from_scenario
-    from ..truth.montecarlo import monte_carlo, nees
+    from ..truth.consistency import nees
+    from ..truth.montecarlo import monte_carlo
     rows = []
     for key in ("6pos_imu1", "joint_paper"):
         sc = scenarios[key]
@@ -310,7 +311,7 @@ def _monte_carlo(scenarios):
         mc = monte_carlo(cfg, MC_RUNS, workers=2, seed=MC_SEED)
         lin = propagate_scenario(sc, times=np.array([0.0, cfg.duration]), covariance=True)
         P = lin.y_var[-1]
-        from ..errormodel import ErrorModel
+        from ..linear.errormodel import ErrorModel
         H = ErrorModel(sc).output_map(0.0)
         Pen = (H @ lin.P[-1] @ H.T)[:2, :2]
         x = mc.errors[:, -1, :2]
@@ -325,8 +326,9 @@ def _beyond(scenarios):
     """Design, fusion optimisation, output-level fusion, modes and aiding."""
     from dataclasses import replace
 
-    from .. import design, kalman, modes, outputfusion
-    from ..propagate import propagate_scenario
+    from .. import design
+    from ..linear import kalman, modes, outputfusion
+    from ..linear.propagate import propagate_scenario
     from ..simulation import truth_of_scenario
     sc = scenarios["joint_paper"]
     four = load(os.path.join(MODELS, "schemes", "four_position.toml"))
@@ -664,7 +666,7 @@ def render(res, directory, title="rinscov: joint rotation modulation of two RINS
 def build(target="paper", out_dir=None, use_cache=True, progress=True):
     """Build a report; returns the path of its index.html."""
     if target != "paper":
-        from ..modelfiles import ModelFileError
+        from ..io import ModelFileError
         raise ModelFileError(f"unknown report preset {target!r}; the presets are: paper")
     directory = out_dir or os.path.join(os.getcwd(), "reports", "paper")
     os.makedirs(directory, exist_ok=True)

@@ -46,9 +46,12 @@ __all__ = ["ALGORITHMS", "VERTICAL_MODES", "Motion", "TruthConfig", "TruthConfig
 
 def __getattr__(name):
     # the Monte Carlo, cross-check and data helpers load on first use
-    if name in ("monte_carlo", "nees", "NeesResult"):
-        from . import montecarlo
-        return getattr(montecarlo, name)
+    if name == "monte_carlo":
+        from .montecarlo import monte_carlo
+        return monte_carlo
+    if name in ("nees", "NeesResult"):
+        from . import consistency
+        return getattr(consistency, name)
     if name in ("cross_check", "CrossCheck", "linearity"):
         from . import crosscheck
         return getattr(crosscheck, name)

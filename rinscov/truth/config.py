@@ -28,6 +28,8 @@ import math
 
 import numpy as np
 
+from ..checks import vector3
+from ..errors import RinscovError
 from ..fusion import WeightedPolicy
 from ..imu import ImuErrors
 from ..scenario import ScenarioError, VehicleMotion
@@ -38,7 +40,7 @@ ALGORITHMS = {"two-sample": 2, "three-sample": 3}
 """Strapdown algorithms (see :mod:`rinscov.truth.strapdown`)."""
 
 
-class TruthConfigError(ValueError):
+class TruthConfigError(RinscovError):
     """A truth-simulation configuration that cannot be run."""
 
 
@@ -48,15 +50,6 @@ def _finite(obj, names, what):
         if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) or not math.isfinite(v):
             raise TruthConfigError(f"{what} {k} must be a finite number, got {v!r}")
         object.__setattr__(obj, k, float(v))
-
-
-def _vec3(x, name):
-    a = np.array(x, dtype=float)
-    if a.shape == ():
-        a = np.full(3, float(a))
-    if a.shape != (3,) or not np.all(np.isfinite(a)):
-        raise TruthConfigError(f"{name} must be a scalar or 3 finite values, got {x!r}")
-    return tuple(float(v) for v in a)
 
 
 @dataclass(frozen=True)
@@ -202,7 +195,7 @@ class TruthConfig:
                 or (isinstance(self.seed, (int, np.integer)) and not isinstance(self.seed, bool) and self.seed >= 0)):
             raise TruthConfigError(f"seed must be a non-negative int, a SeedSequence or None, got {self.seed!r}")
         for k in ("initial_attitude_error", "initial_velocity_error", "initial_position_error"):
-            object.__setattr__(self, k, _vec3(getattr(self, k), k))
+            object.__setattr__(self, k, tuple(float(v) for v in vector3(getattr(self, k), k, TruthConfigError)))
         for k, hi in (("quadrature_nodes", 16), ("quadrature_subdivisions", 1024)):
             v = getattr(self, k)
             if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or not 1 <= v <= hi:

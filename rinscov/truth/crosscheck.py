@@ -8,14 +8,16 @@
 * :func:`linearity`: runs at error scales ``s``, ``2 s`` and ``4 s``; the
   residual ``x(2 s) - 2 x(s)`` is the nonlinear part, and for small errors it
   grows as ``s^2`` (ratio 4 from ``s`` to ``2 s``).
-* :func:`compare_with_pyins`: the same corrupted IMU data navigated by the
-  independently written mechanisation of the ``python-ins`` package
-  (``pyins.strapdown.Integrator``), for a strapdown IMU with a static vehicle.
+
+The comparison with the independently written ``python-ins`` mechanisation
+lives with the tests (``tests/pyins_reference.py``): python-ins is a test
+dependency, not a dependency of rinscov.
 """
 from dataclasses import dataclass
 
 import numpy as np
 
+from .config import TruthConfigError
 from ..earth import ARCSEC
 from .results import TruthResult
 from .simulate import simulate
@@ -95,12 +97,12 @@ def cross_check(config, time, position_en, attitude, rtol=0.01, position_atol=10
     pos_l = np.asarray(position_en, dtype=float)
     att_l = np.asarray(attitude, dtype=float)
     if time.ndim != 1 or pos_l.shape != (len(time), 2) or att_l.shape != (len(time), 3):
-        raise ValueError(f"expected time (n,), position_en (n, 2), attitude (n, 3); got {time.shape}, "
+        raise TruthConfigError(f"expected time (n,), position_en (n, 2), attitude (n, 3); got {time.shape}, "
                          f"{pos_l.shape}, {att_l.shape}")
     if truth is None:
         truth = simulate(config.replace(noise=False), progress=progress)
     if time.min() < truth.time[0] - 1e-9 or time.max() > truth.time[-1] + 1e-9:
-        raise ValueError(f"prediction times [{time.min():g}, {time.max():g}] s leave the run "
+        raise TruthConfigError(f"prediction times [{time.min():g}, {time.max():g}] s leave the run "
                          f"[0, {truth.time[-1]:g}] s")
     pos_t = _interp(time, truth.time, truth.position_error[:, :2])
     att_t = _interp(time, truth.time, truth.attitude_error)
@@ -142,64 +144,3 @@ def linearity(config, scale=1.0, progress=None):
         ratio = np.max(np.abs(r[1]), axis=0) / m0
         rel = m0 / np.max(np.abs(x[1]), axis=0)
     return Linearity(scale, runs[0].time, x, r, ratio, rel)
-
-
-@dataclass(frozen=True)
-class PyinsComparison:
-    """Position errors (E, N, m) of rinscov and pyins on the same data."""
-    time: np.ndarray
-    rinscov: np.ndarray
-    pyins: np.ndarray
-    max_difference: float
-    max_error: float
-    relative: float
-
-
-def compare_with_pyins(config):
-    """Navigate the measured increments of a strapdown (``scheme=None``),
-    static configuration with ``pyins.strapdown.Integrator`` and compare the
-    position errors with :func:`simulate` at the output times.
-
-    pyins works in NED with body axes forward-right-down and angles in
-    degrees: the increments are mapped from rinscov's right-forward-up body
-    axes, ``(x, y, z) -> (y, x, -z)``, and roll, pitch, heading carry over
-    (same definitions).  Its altitude channel is held (``with_altitude=False``),
-    as rinscov's ``fixed`` vertical channel.
-    """
-    import pandas as pd
-    from pyins import strapdown
-    from .imugen import sensor_data
-    from ..earth import radii
-    if config.kind != "strapdown" or not config.motion.static or config.vertical != "fixed":
-        raise ValueError("the pyins comparison needs a strapdown IMU, a static vehicle and the fixed "
-                         "vertical channel")
-    cfg = config.replace(noise=False)
-    ours = simulate(cfg)
-    d = sensor_data(cfg)
-    fs = cfg.sample_rate
-    n = cfg.n_samples
-    perm = np.array([1, 0, 2])
-    sgn = np.array([1.0, 1.0, -1.0])
-    gyro = d["measured_dtheta"][:, perm] * sgn
-    acc = d["measured_dv"][:, perm] * sgn
-    gyro = np.vstack([gyro[:1], gyro])
-    acc = np.vstack([acc[:1], acc])
-    t = np.arange(n + 1) / fs
-    imu = pd.DataFrame(np.hstack([gyro, acc]), index=pd.Index(t, name="time"),
-                       columns=["gyro_x", "gyro_y", "gyro_z", "accel_x", "accel_y", "accel_z"])
-    incs = strapdown.compute_increments_from_imu(imu, "increment")
-    mo = cfg.motion
-    pva = pd.Series({"lat": np.degrees(cfg.latitude), "lon": np.degrees(cfg.longitude), "alt": cfg.height,
-                     "VN": 0.0, "VE": 0.0, "VD": 0.0, "roll": np.degrees(mo.roll),
-                     "pitch": np.degrees(mo.pitch), "heading": np.degrees(mo.heading)})
-    integ = strapdown.Integrator(pva, with_altitude=False)
-    traj = integ.integrate(incs)
-    idx = np.round(ours.time * fs).astype(int)
-    lat = np.radians(traj["lat"].to_numpy()[idx])
-    lon = np.radians(traj["lon"].to_numpy()[idx])
-    RM, RN = radii(cfg.latitude, cfg.height)
-    theirs = np.stack([(lon - cfg.longitude) * RN * np.cos(cfg.latitude), (lat - cfg.latitude) * RM], axis=1)
-    mine = ours.position_error[:, :2]
-    diff = float(np.max(np.abs(mine - theirs)))
-    scale = float(np.max(np.abs(mine)))
-    return PyinsComparison(ours.time, mine, theirs, diff, scale, diff / scale if scale > 0 else np.inf)

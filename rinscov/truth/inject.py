@@ -36,6 +36,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from .config import TruthConfigError
 from ..imu import ImuErrors, SensorErrors
 
 
@@ -129,7 +130,7 @@ def draw_sensor(se, rng, draw="normal"):
         z = rng.standard_normal(x.shape) if draw == "normal" else rng.choice((-1.0, 1.0), size=x.shape)
         return x * z
     if draw not in ("normal", "sign"):
-        raise ValueError(f"draw must be 'normal' or 'sign', got {draw!r}")
+        raise TruthConfigError(f"draw must be 'normal' or 'sign', got {draw!r}")
     mis = d(se.misalignment)
     np.fill_diagonal(mis, 0.0)
     return replace(se, bias=d(se.bias), scale=d(se.scale), asym=d(se.asym), misalignment=mis)

@@ -19,6 +19,8 @@ from importlib import metadata as _ilm
 
 import numpy as np
 
+from ..errors import RinscovError
+from ..atomic import atomic_write
 from .config import to_jsonable
 
 AXES = ("E", "N", "U")
@@ -27,7 +29,7 @@ STATES = ("pos_E", "pos_N", "pos_U", "vel_E", "vel_N", "vel_U", "att_E", "att_N"
 FORMATS = (".nc", ".mat")
 
 
-class ResultFileError(ValueError):
+class ResultFileError(RinscovError):
     """A result file that cannot be written or read."""
 
 
@@ -56,32 +58,6 @@ def run_metadata(config, seed_sequence, **extra):
           "created_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}
     md.update({k: to_jsonable(v) for k, v in extra.items()})
     return md
-
-
-def atomic_write(path, write):
-    """Call ``write(tmp_path)`` and move the result to ``path`` atomically.
-
-    The temporary file sits in the same directory (same file system, so
-    :func:`os.replace` is atomic) and is removed if ``write`` fails.
-    """
-    path = os.fspath(path)
-    ext = os.path.splitext(path)[1]
-    d = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(d):
-        raise ResultFileError(f"{path}: directory {d} does not exist")
-    fd, tmp = tempfile.mkstemp(dir=d, prefix="." + os.path.basename(path) + ".", suffix=".tmp" + ext)
-    os.close(fd)
-    try:
-        write(tmp)
-        with open(tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
 
 
 def _format(path):
@@ -249,8 +225,8 @@ class MonteCarloResult:
 
     def nees(self, reference, index=-1, states=None, alpha=0.05):
         """NEES consistency of the final (or ``index``) errors against a
-        reference covariance (see :func:`rinscov.truth.montecarlo.nees`)."""
-        from .montecarlo import nees
+        reference covariance (see :func:`rinscov.truth.consistency.nees`)."""
+        from .consistency import nees
         sel = list(range(9)) if states is None else [STATES.index(s) if isinstance(s, str) else s for s in states]
         return nees(self.errors[:, index][:, sel], reference, alpha=alpha)
 

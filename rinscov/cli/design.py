@@ -25,15 +25,15 @@ from dataclasses import fields, replace
 
 import numpy as np
 
-from . import design
-from .modes import ModesError, harmonic_response, modes_table
-from .schemes import SchemeError, Stop
+from .. import design
+from ..linear.modes import ModesError, harmonic_response, modes_table
+from ..schemes import SchemeError, Stop
 
 
 def _symbolic_scheme(path):
     """The scheme of ``path`` with its derived dwells made free again, and
     the file's ``[derive] null`` list (or None)."""
-    from .modelfiles import kind_of, load, read_toml
+    from ..io import kind_of, load, read_toml
     if kind_of(path) != "scheme":
         raise SchemeError(f"{path}: 'design dwell' takes a [scheme] file")
     data = read_toml(path)
@@ -68,7 +68,7 @@ def run_dwell(args):
 
 
 def _fusion_inputs(path):
-    from .modelfiles import kind_of, load
+    from ..io import kind_of, load
     kind = kind_of(path)
     if kind == "schedule":
         return load(path), None, None
@@ -132,13 +132,13 @@ def run(args):
 
 
 # ------------------------------------------------------------ modes command
-# File loading for `rinscov modes` lives here, so that rinscov.modes stays a
+# File loading for `rinscov modes` lives here, so that rinscov.linear.modes stays a
 # numeric module.
 def _target(path):
     """(label, timelines, weights, period, breaks) of a scheme, schedule or scenario file."""
-    from .modelfiles import kind_of, load
-    from .timeline import Timeline
-    from .fusion import Selector
+    from ..io import kind_of, load
+    from ..timeline import Timeline
+    from ..fusion import Selector
     kind = kind_of(path)
     obj = load(path)
     if kind == "scenario":
@@ -162,7 +162,7 @@ def _target(path):
 
 def _scenario_place(path):
     """(latitude rad, height m, C_nb, heading deg) of a scenario file, or None."""
-    from .modelfiles import kind_of, load
+    from ..io import kind_of, load
     if path is None or kind_of(path) != "scenario":
         return None
     sc = load(path)

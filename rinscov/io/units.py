@@ -14,6 +14,8 @@ import re
 import numpy as np
 import pint
 
+from ..errors import RinscovError
+
 _UREG = pint.UnitRegistry()
 _UREG.define("gee = 9.80665 * meter / second ** 2")
 if "ppm" not in _UREG:
@@ -36,7 +38,7 @@ KINDS = {
 }
 
 
-class UnitError(ValueError):
+class UnitError(RinscovError):
     """A quantity with a missing, unknown or wrong unit."""
 
 

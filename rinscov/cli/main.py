@@ -4,9 +4,12 @@ exit status 2, never a traceback."""
 import argparse
 import os
 import re
+import signal
 import sys
+import threading
 
-from . import __version__
+from .. import __version__
+from ..errors import RinscovError
 
 EXIT_OK, EXIT_FAIL, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -31,7 +34,7 @@ def _progress(desc, disable=False):
 
 def _times(text, option="--times"):
     """"1h,24h,72h" (or "1 h, 24 h") -> seconds, positive."""
-    from .units import UnitError, parse
+    from ..io.units import UnitError, parse
     out = []
     for part in text.split(","):
         part = part.strip()
@@ -50,7 +53,7 @@ def cmd_integrals(args):
     schedule (:func:`rinscov.gate.integrals_report`); ``args`` are the parsed
     command-line arguments; returns the exit status.
     """
-    from . import gate
+    from .. import gate
     print(gate.integrals_report(args.file, lat_deg=args.lat, symbolic=args.symbolic, as_json=args.json,
                                 policy=args.policy, imu_file=args.imu, mode=args.mode))
     return EXIT_OK
@@ -62,10 +65,10 @@ def cmd_check(args):
     are the parsed arguments.  Returns 0 when every claim passes, 1 when one
     fails, 2 on a file error.
     """
-    from . import gate
+    from .. import gate
     report = gate.check_files(args.files, lat_deg=args.lat)
     if args.junit:
-        from .report.document import write_atomic
+        from ..atomic import write_atomic
         write_atomic(args.junit, gate.to_junit(report))
     print(gate.to_json(report) if args.json else gate.to_text(report))
     if report.errors:
@@ -75,21 +78,21 @@ def cmd_check(args):
 
 def cmd_propagate(args):
     """``rinscov propagate``: propagate a scenario's linear error model
-    (:func:`rinscov.propagate.propagate_scenario`), print a summary and
+    (:func:`rinscov.linear.propagate.propagate_scenario`), print a summary and
     optionally write CSV or JSON; ``args`` are the parsed arguments; returns
     the exit status.
     """
-    from .propagate import propagate_scenario
-    from .scenariofiles import load_scenario
+    from ..linear.propagate import propagate_scenario
+    from ..io.scenariofiles import load_scenario
     sc = load_scenario(args.scenario)
     res = propagate_scenario(sc, times=_times(args.times) if args.times else None,
                              covariance=not args.no_covariance,
                              progress=_progress("propagate", args.quiet))
     if args.csv:
-        from .report.document import write_atomic
+        from ..atomic import write_atomic
         write_atomic(args.csv, res.to_csv())
     if args.json:
-        from .report.document import write_atomic
+        from ..atomic import write_atomic
         write_atomic(args.json, res.to_json())
     print(_propagation_summary(res))
     return EXIT_OK
@@ -98,7 +101,7 @@ def cmd_propagate(args):
 def _propagation_summary(res):
     """A few rows of a PropagationResult: position, velocity, attitude."""
     import numpy as np
-    from .earth import ARCSEC, NMI
+    from ..earth import ARCSEC, NMI
     t = res.time
     picks = sorted({int(np.argmin(np.abs(t - x))) for x in (3600.0, 86400.0, t[-1])})
     lines = [f"{res.scenario}: {res.method} propagation, {res.formulation} model, {len(t)} output times",
@@ -115,18 +118,18 @@ def _propagation_summary(res):
 
 def cmd_budget(args):
     """``rinscov budget``: error budget of a scenario
-    (:func:`rinscov.budget.budget_scenario`) as text, Markdown, CSV or JSON;
+    (:func:`rinscov.linear.budget.budget_scenario`) as text, Markdown, CSV or JSON;
     ``args`` are the parsed arguments; returns the exit status.
     """
-    from .budget import budget_scenario
-    from .scenariofiles import load_scenario
+    from ..linear.budget import budget_scenario
+    from ..io.scenariofiles import load_scenario
     sc = load_scenario(args.scenario)
     kw = {"times": tuple(_times(args.times))} if args.times else {}
     res = budget_scenario(sc, **kw)
     fmt = {"text": res.to_text, "markdown": res.to_markdown, "csv": res.to_csv, "json": res.to_json}[args.format]
     out = fmt()
     if args.output:
-        from .report.document import write_atomic
+        from ..atomic import write_atomic
         write_atomic(args.output, out)
     print(out)
     return EXIT_OK
@@ -134,13 +137,13 @@ def cmd_budget(args):
 
 def cmd_kalman(args):
     """``rinscov kalman``: covariance analysis of a scenario's aiding
-    (:func:`rinscov.kalman.kalman_scenario`), or with ``--fix-table`` the
-    fix-interval table (:func:`rinscov.kalman.fix_interval_table`); ``args``
+    (:func:`rinscov.linear.kalman.kalman_scenario`), or with ``--fix-table`` the
+    fix-interval table (:func:`rinscov.linear.kalman.fix_interval_table`); ``args``
     are the parsed arguments; returns the exit status.
     """
-    from . import kalman
-    from .scenariofiles import load_scenario
-    from .units import parse
+    from ..linear import kalman
+    from ..io.scenariofiles import load_scenario
+    from ..io.units import parse
     sc = load_scenario(args.scenario)
     times = tuple(_times(args.times)) if args.times else None
     if args.fix_table:
@@ -155,11 +158,11 @@ def cmd_kalman(args):
         print(res.to_markdown() if args.markdown else res.to_text())
         return EXIT_OK
     if sc.aiding is None:
-        from .scenario import ScenarioError
+        from ..scenario import ScenarioError
         raise ScenarioError(f"{args.scenario}: no [aiding] table; add one or use --fix-table")
     res = kalman.kalman_scenario(sc, progress=_progress("kalman", args.quiet))
     if args.csv:
-        from .report.document import write_atomic
+        from ..atomic import write_atomic
         write_atomic(args.csv, res.to_csv())
     print(res.to_markdown(times) if args.markdown else res.to_text(times))
     return EXIT_OK
@@ -174,10 +177,10 @@ def cmd_simulate(args):
 
     import numpy as np
 
-    from .earth import NMI
-    from .scenario import ScenarioError
-    from .scenariofiles import load_scenario
-    from .simulation import config_from_scenario
+    from ..earth import NMI
+    from ..scenario import ScenarioError
+    from ..io.scenariofiles import load_scenario
+    from ..simulation import config_from_scenario
     if args.rate is not None and not args.rate > 0:
         raise ScenarioError(f"--rate: the sample rate must be positive, got {args.rate} Hz")
     if args.output and os.path.splitext(args.output)[1].lower() not in (".nc", ".mat"):
@@ -192,7 +195,7 @@ def cmd_simulate(args):
               f"({cfg.output_interval:g} s)", file=sys.stderr)
     progress = _progress("simulate", args.quiet)
     if args.monte_carlo:
-        from .truth.montecarlo import monte_carlo
+        from ..truth.montecarlo import monte_carlo
         res = monte_carlo(cfg, args.monte_carlo, workers=args.workers, scheduler=args.scheduler,
                           progress=progress, seed=args.seed)
         P = res.covariance()
@@ -201,7 +204,7 @@ def cmd_simulate(args):
         print(f"  final 1-sigma: east {sd[0]:.1f} m, north {sd[1]:.1f} m, horizontal "
               f"{math.hypot(sd[0], sd[1]) / NMI:.3f} n mile")
     else:
-        from .truth.simulate import simulate
+        from ..truth.simulate import simulate
         res = simulate(cfg, progress=progress)
         p = res.position_error
         hz = res.horizontal_position_error()
@@ -216,12 +219,48 @@ def cmd_simulate(args):
     return EXIT_OK
 
 
+def cmd_models(args):
+    """``rinscov models list`` prints the built-in model files;
+    ``rinscov models copy DIR`` copies them into ``DIR`` as a starting point
+    (:mod:`rinscov.io.builtin`); ``args`` are the parsed arguments; returns
+    the exit status.
+    """
+    from ..io import builtin
+    if args.action == "list":
+        if args.dir is not None:
+            raise RinscovError(f"models list: takes no folder, got {args.dir!r}", key="models")
+        rows = builtin.listing()
+        w = max(len(r[0]) for r in rows)
+        print(f"built-in models in {builtin.models_dir()}")
+        for rel, kind, name in rows:
+            print(f"  {rel:<{w}s}  [{kind}] {name}")
+        return EXIT_OK
+    if args.dir is None:
+        raise RinscovError("models copy: expected a target folder, e.g. 'rinscov models copy my_models'",
+                           key="models")
+    written = builtin.copy_to(args.dir, overwrite=args.overwrite)
+    print(f"copied {len(written)} model files to {args.dir}")
+    return EXIT_OK
+
+
+def cmd_validate(args):
+    """``rinscov validate FILE ...``: load each model file and run every
+    load-time check (:func:`rinscov.io.load`); prints one line per file and
+    stops at the first bad one (exit 2); ``args`` are the parsed arguments.
+    """
+    from ..io import load
+    for path in args.files:
+        obj = load(path)
+        print(f"{path}: ok ({type(obj).__name__} {getattr(obj, 'name', '')!r})")
+    return EXIT_OK
+
+
 def cmd_report(args):
     """``rinscov report``: build a report preset
     (:func:`rinscov.report.paper.build`) and print where it was written;
     ``args`` are the parsed arguments; returns the exit status.
     """
-    from .report import paper
+    from ..report import paper
     path = paper.build(args.target, out_dir=args.out, use_cache=not args.no_cache,
                        progress=not args.quiet)
     print(f"report written: {path}")
@@ -230,19 +269,19 @@ def cmd_report(args):
 
 def cmd_design(args):
     """``rinscov design``: dwell or fusion design
-    (:func:`rinscov.design_cli.run`); ``args`` are the parsed arguments;
+    (:func:`rinscov.cli.design.run`); ``args`` are the parsed arguments;
     returns the exit status.
     """
-    from . import design_cli
+    from . import design as design_cli
     return design_cli.run(args)
 
 
 def cmd_modes(args):
     """``rinscov modes``: the static error modes of a target
-    (:func:`rinscov.design_cli.modes_report`); ``args`` are the parsed
+    (:func:`rinscov.cli.design.modes_report`); ``args`` are the parsed
     arguments; returns the exit status.
     """
-    from .design_cli import modes_report
+    from .design import modes_report
     print(modes_report(args.target, lat_deg=args.lat))
     return EXIT_OK
 
@@ -320,6 +359,16 @@ def build_parser():
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=cmd_report)
 
+    s = sub.add_parser("models", help="list the built-in model files, or copy them into a folder")
+    s.add_argument("action", choices=["list", "copy"])
+    s.add_argument("dir", nargs="?", default=None, help="target folder of 'copy'")
+    s.add_argument("--overwrite", action="store_true", help="'copy': replace files that exist")
+    s.set_defaults(func=cmd_models)
+
+    s = sub.add_parser("validate", help="load model files and run every load-time check (exit 0 ok, 2 bad)")
+    s.add_argument("files", nargs="+", help="IMU, scheme, schedule or scenario files")
+    s.set_defaults(func=cmd_validate)
+
     s = sub.add_parser("design", help="dwell-time and fusion-weight design (cvxpy)")
     s.add_argument("what", choices=["dwell", "fusion"])
     s.add_argument("file", help="scheme (dwell), schedule or scenario (fusion) file")
@@ -336,36 +385,43 @@ def build_parser():
     return p
 
 
+class Terminated(BaseException):
+    """SIGTERM, raised in the main thread so that temporary files are removed
+    and worker processes ended on the way out (like Ctrl-C)."""
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated()
+
+
 def main(argv=None):
     """Run the ``rinscov`` command line on ``argv`` (None: ``sys.argv[1:]``).
 
-    Returns the exit status: 0 success, 1 a failed check, 2 bad input (any
-    rinscov ``ValueError`` or an ``OSError``, reported as one line on
-    stderr).
+    Returns the exit status: 0 success, 1 a failed check, 2 bad input (a
+    :class:`rinscov.errors.RinscovError`, reported as one line on stderr),
+    130 / 143 interrupted by Ctrl-C / SIGTERM.  Any other exception is a bug
+    and shows as a traceback.
     """
     args = build_parser().parse_args(argv)
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         return args.func(args)
-    except ValueError as exc:
-        # every error class rinscov defines for bad input (ModelFileError,
-        # UnitError, SchemeError, ScenarioError, ...) is a ValueError
-        if type(exc).__module__.startswith("rinscov"):
-            print(f"rinscov: error: {exc}", file=sys.stderr)
-            return EXIT_BAD_INPUT
-        raise
-    except OSError as exc:
-        print(f"rinscov: error: {exc.strerror or exc}: {exc.filename or ''}", file=sys.stderr)
+    except RinscovError as exc:
+        print(f"rinscov: error: {_one_line(str(exc))}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except ModuleNotFoundError as exc:
-        if exc.name and exc.name.startswith("rinscov"):
-            print(f"rinscov: error: '{args.command}' is not available in this build ({exc.name})",
-                  file=sys.stderr)
-            return EXIT_BAD_INPUT
-        raise
     except KeyboardInterrupt:
         print("rinscov: interrupted", file=sys.stderr)
         return 130
+    except Terminated:
+        print("rinscov: terminated", file=sys.stderr)
+        return 143
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+def _one_line(text):
+    """Messages are one line on stderr (a TOML decoder's may hold newlines)."""
+    return " ".join(text.split())

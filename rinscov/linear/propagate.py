@@ -48,6 +48,7 @@ import numpy as np
 from numpy.polynomial.legendre import leggauss
 from scipy.linalg import expm
 
+from ..errors import RinscovError
 from .errormodel import ErrorModel, N_NAV, OUTPUTS
 
 GRID_TOL = 1e-9          # s: grid points closer than this are merged
@@ -56,7 +57,7 @@ TINY_INPUT = {1: 1e-14, 2: 1e-10}   # rad/s, m/s^2: inputs this small have no ki
 METHODS = ("auto", "fast", "steps")
 
 
-class PropagationError(ValueError):
+class PropagationError(RinscovError):
     """A propagation request that cannot be honoured."""
 
 
@@ -761,7 +762,7 @@ class PropagationResult:
     time : (n,) s
     x : (n, N) deterministic error trajectory (stated values), SI
     P : (n, N, N) covariance (stated values as 1-sigma) or None
-    outputs : tuple of str, :data:`rinscov.errormodel.OUTPUTS`
+    outputs : tuple of str, :data:`rinscov.linear.errormodel.OUTPUTS`
     y : (n, 9) deterministic navigation output errors (m, m/s, rad)
     y_var : (n, 9) their variances, or None
     method : "fast" or "steps"

@@ -29,9 +29,9 @@ import math
 
 import numpy as np
 
-from . import earth
+from .. import earth
 from .errormodel import ErrorModel, N_NAV
-from .propagate import run
+from .propagate import PropagationError, run
 
 QUANTITIES = (
     # name, output row (None: horizontal), unit label, scale from SI
@@ -78,7 +78,7 @@ def _level_name(term, level):
         return _kind_of(term)
     if level == "type":
         return _type_of(term)
-    raise ValueError(f"budget level must be one of {LEVELS}, got {level!r}")
+    raise PropagationError(f"budget level must be one of {LEVELS}, got {level!r}")
 
 
 @dataclass
@@ -93,7 +93,7 @@ class BudgetResult:
     quantities : tuple of str, :data:`QUANTITIES` names
     units : tuple of str
     det : (n_src, n_t, 9) signed deterministic contributions to the nine
-        navigation outputs (SI: m, m/s, rad; see rinscov.errormodel.OUTPUTS)
+        navigation outputs (SI: m, m/s, rad; see rinscov.linear.errormodel.OUTPUTS)
     var : (n_src, n_t, 9) variance contributions (SI^2)
     total_det : (n_t, 9) deterministic error from the full propagation
     total_var : (n_t, 9) variance from the full covariance propagation
@@ -250,7 +250,7 @@ def budget_scenario(scenario, times=None, formulation="psi", method="auto", step
     times : sequence of s, or None (``scenario.budget_times``, default 1 h,
         24 h, 72 h)
     formulation, method, step, quad_nodes, progress : as in
-        :func:`rinscov.propagate.propagate_scenario`
+        :func:`rinscov.linear.propagate.propagate_scenario`
 
     Returns
     -------
@@ -305,7 +305,7 @@ def with_asymmetry_convention(scenario, convention):
     if convention == "half-difference":
         return scenario
     if convention != "full-difference":
-        raise ValueError(f"asymmetry convention must be half-difference or full-difference, got {convention!r}")
+        raise PropagationError(f"asymmetry convention must be half-difference or full-difference, got {convention!r}")
     imus = tuple(replace(i, gyro=replace(i.gyro, asym=i.gyro.asym / 2.0),
                          accel=replace(i.accel, asym=i.accel.asym / 2.0)) for i in scenario.imus)
     return replace(scenario, imus=imus)

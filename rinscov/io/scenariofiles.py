@@ -34,7 +34,7 @@ Layout (every quantity a string with its unit; unknown keys are errors)::
     velocity = "0.01 m/s"
     position = "10 m"
 
-    [aiding.position]      # optional Kalman aiding (rinscov.kalman): position fixes
+    [aiding.position]      # optional Kalman aiding (rinscov.linear.kalman): position fixes
     sigma = "10 m"         # 1-sigma per axis (east, north)
     interval = "12 h"
     start = "12 h"         # first fix (default: one interval)
@@ -62,14 +62,13 @@ A measurement table may also be an array of tables (``[[aiding.position]]``)
 when one kind comes with several patterns.
 
 Referenced files are resolved relative to the scenario file and loaded with
-:func:`rinscov.modelfiles.load_imu`, ``load_scheme`` and ``load_schedule``.
+:func:`rinscov.io.modelfiles.load_imu`, ``load_scheme`` and ``load_schedule``.
 """
-import os
-
-from .modelfiles import (ModelFileError, _check_keys, _resolve, _str, _wrap, kind_of, load_imu,
-                         load_schedule, load_scheme, read_toml)
-from .scenario import (AIDING_KINDS, Aiding, FilterModel, InitialErrors, Measurement, Scenario, ScenarioError,
-                       VehicleMotion, VerticalChannel)
+from .modelfiles import load_imu, load_schedule, load_scheme
+from .tables import ModelFileError, at, check_keys, read_toml, reference, string
+from ..scenario import (AIDING_KINDS, Aiding, FilterModel, InitialErrors, Measurement, Scenario, VehicleMotion,
+                        VerticalChannel)
+from ..errors import RinscovError
 from .units import parse, parse_vector
 
 _HEAD = ("name", "description", "imu", "imus", "scheme", "schedule", "policy", "latitude",
@@ -85,18 +84,6 @@ _SIGMA_KIND = {"position": "length", "depth": "length", "zero_velocity": "speed"
 _FILTER = ("imu", "imus", "sigma_scale", "ignores", "initial")
 
 
-def _file(base, rel, where, expected):
-    if not isinstance(rel, str):
-        raise ModelFileError(f"{where}: expected a file name, got {rel!r}")
-    path = _resolve(base, rel)
-    if not os.path.exists(path):
-        raise ModelFileError(f"{where}: no such file {rel!r} (looked for {path})")
-    kind = kind_of(path)
-    if kind != expected:
-        raise ModelFileError(f"{where}: {rel!r} is a [{kind}] file, expected [{expected}]")
-    return path
-
-
 def load_scenario(path, data=None):
     """:class:`~rinscov.scenario.Scenario` from a ``[scenario]`` file.
 
@@ -106,63 +93,63 @@ def load_scenario(path, data=None):
     data : dict or None, its parsed TOML when already read
     """
     data = read_toml(path) if data is None else data
-    _check_keys(data, ("scenario", "vehicle", "vertical", "initial", "aiding"), str(path), required=("scenario",))
+    check_keys(data, ("scenario", "vehicle", "vertical", "initial", "aiding"), str(path), required=("scenario",))
     head = data["scenario"]
     w = f"{path}: scenario"
-    _check_keys(head, _HEAD, w, required=("name",))
+    check_keys(head, _HEAD, w, required=("name",))
     if ("imu" in head) == ("imus" in head):
         raise ModelFileError(f"{w}: give exactly one of imu = \"file\" or imus = [\"file\", ...]")
     rels = [head["imu"]] if "imu" in head else head["imus"]
     if not isinstance(rels, list) or not rels:
         raise ModelFileError(f"{w}.imus: expected a list of IMU file names")
     key = "imu" if "imu" in head else "imus"
-    imus = tuple(load_imu(_file(path, r, f"{w}.{key}", "imu")) for r in rels)
+    imus = tuple(load_imu(*reference(path, r, f"{w}.{key}", "imu")) for r in rels)
     if "scheme" in head and "schedule" in head:
         raise ModelFileError(f"{w}: give a scheme or a schedule, not both")
     scheme = schedule = None
     if "scheme" in head:
-        scheme = load_scheme(_file(path, head["scheme"], f"{w}.scheme", "scheme"))
+        scheme = load_scheme(*reference(path, head["scheme"], f"{w}.scheme", "scheme"))
     if "schedule" in head:
-        schedule = load_schedule(_file(path, head["schedule"], f"{w}.schedule", "schedule"))
+        schedule = load_schedule(*reference(path, head["schedule"], f"{w}.schedule", "schedule"))
     if "policy" in head and schedule is None:
         raise ModelFileError(f"{w}.policy: a fusion policy needs a schedule")
-    kw = dict(name=_str(head, "name", w), description=_str(head, "description", w, ""),
+    kw = dict(name=string(head, "name", w), description=string(head, "description", w, ""),
               imus=imus, scheme=scheme, schedule=schedule,
-              policy=_str(head, "policy", w, "paper"))
+              policy=string(head, "policy", w, "paper"))
     for k, kind in (("latitude", "angle"), ("longitude", "angle"), ("height", "length"),
                     ("duration", "time"), ("step", "time"), ("output_step", "time")):
         if k in head:
-            kw[k] = _wrap(parse, head[k], kind, f"{w}.{k}")
+            kw[k] = at(parse, head[k], kind, f"{w}.{k}")
     if "budget_times" in head:
         bt = head["budget_times"]
         if not isinstance(bt, list) or not bt:
             raise ModelFileError(f"{w}.budget_times: expected a list of times such as [\"1 h\", \"24 h\"]")
-        kw["budget_times"] = tuple(_wrap(parse, v, "time", f"{w}.budget_times[{i}]") for i, v in enumerate(bt))
+        kw["budget_times"] = tuple(at(parse, v, "time", f"{w}.budget_times[{i}]") for i, v in enumerate(bt))
     if "gauss_markov" in head:
         if not isinstance(head["gauss_markov"], bool):
             raise ModelFileError(f"{w}.gauss_markov: expected true or false")
         kw["gauss_markov"] = head["gauss_markov"]
     if "vehicle" in data:
         wv = f"{path}: vehicle"
-        _check_keys(data["vehicle"], _VEHICLE, wv)
-        vk = {k: _wrap(parse, v, _VEHICLE[k], f"{wv}.{k}") for k, v in data["vehicle"].items()}
+        check_keys(data["vehicle"], _VEHICLE, wv)
+        vk = {k: at(parse, v, _VEHICLE[k], f"{wv}.{k}") for k, v in data["vehicle"].items()}
         kw["vehicle"] = _build(VehicleMotion, vk, wv)
     if "vertical" in data:
         wz = f"{path}: vertical"
         tab = data["vertical"]
-        _check_keys(tab, _VERTICAL, wz)
+        check_keys(tab, _VERTICAL, wz)
         vk = {}
         if "mode" in tab:
-            vk["mode"] = _str(tab, "mode", wz)
+            vk["mode"] = string(tab, "mode", wz)
         if "time_constant" in tab:
-            vk["time_constant"] = _wrap(parse, tab["time_constant"], "time", f"{wz}.time_constant")
+            vk["time_constant"] = at(parse, tab["time_constant"], "time", f"{wz}.time_constant")
         if "damping" in tab:
-            vk["damping"] = _wrap(parse, tab["damping"], "ratio", f"{wz}.damping")
+            vk["damping"] = at(parse, tab["damping"], "ratio", f"{wz}.damping")
         kw["vertical"] = _build(VerticalChannel, vk, wz)
     if "initial" in data:
         wi = f"{path}: initial"
-        _check_keys(data["initial"], _INITIAL, wi)
-        ik = {k: _wrap(parse_vector, v, _INITIAL[k], f"{wi}.{k}") for k, v in data["initial"].items()}
+        check_keys(data["initial"], _INITIAL, wi)
+        ik = {k: at(parse_vector, v, _INITIAL[k], f"{wi}.{k}") for k, v in data["initial"].items()}
         kw["initial"] = _build(InitialErrors, ik, wi)
     if "aiding" in data:
         kw["aiding"] = _aiding(path, data["aiding"], kw.get("vertical", VerticalChannel()),
@@ -173,7 +160,7 @@ def load_scenario(path, data=None):
 def _aiding(path, tab, vertical, vehicle):
     """:class:`~rinscov.scenario.Aiding` from the ``[aiding]`` table."""
     wa = f"{path}: aiding"
-    _check_keys(tab, _AIDING, wa)
+    check_keys(tab, _AIDING, wa)
     meas = []
     for kind in AIDING_KINDS:
         if kind not in tab:
@@ -187,12 +174,12 @@ def _aiding(path, tab, vertical, vehicle):
                                  f"([vehicle] speed is {vehicle.speed:g} m/s)")
         for j, item in enumerate(items):
             wm = f"{wa}.{kind}" + (f"[{j}]" if isinstance(tab[kind], list) else "")
-            _check_keys(item, _MEASUREMENT, wm, required=("sigma", "interval"))
+            check_keys(item, _MEASUREMENT, wm, required=("sigma", "interval"))
             mk = {"kind": kind}
             for k in _MEASUREMENT:
                 if k in item:
                     unit = _SIGMA_KIND[kind] if k in ("sigma", "filter_sigma") else "time"
-                    mk[k] = _wrap(parse, item[k], unit, f"{wm}.{k}")
+                    mk[k] = at(parse, item[k], unit, f"{wm}.{k}")
             meas.append(_build(Measurement, mk, wm))
     if not meas:
         raise ModelFileError(f"{wa}: no measurement table; give at least one of "
@@ -201,7 +188,7 @@ def _aiding(path, tab, vertical, vehicle):
     if "filter" in tab:
         wf = f"{wa}.filter"
         ft = tab["filter"]
-        _check_keys(ft, _FILTER, wf)
+        check_keys(ft, _FILTER, wf)
         if "imu" in ft and "imus" in ft:
             raise ModelFileError(f"{wf}: give imu = \"file\" or imus = [\"file\", ...], not both")
         if "imu" in ft or "imus" in ft:
@@ -209,9 +196,9 @@ def _aiding(path, tab, vertical, vehicle):
             rels = [ft["imu"]] if key == "imu" else ft["imus"]
             if not isinstance(rels, list) or not rels:
                 raise ModelFileError(f"{wf}.imus: expected a list of IMU file names")
-            fk["imus"] = tuple(load_imu(_file(path, r, f"{wf}.{key}", "imu")) for r in rels)
+            fk["imus"] = tuple(load_imu(*reference(path, r, f"{wf}.{key}", "imu")) for r in rels)
         if "sigma_scale" in ft:
-            fk["sigma_scale"] = _wrap(parse, ft["sigma_scale"], "ratio", f"{wf}.sigma_scale")
+            fk["sigma_scale"] = at(parse, ft["sigma_scale"], "ratio", f"{wf}.sigma_scale")
         if "ignores" in ft:
             ig = ft["ignores"]
             if not isinstance(ig, list) or not all(isinstance(v, str) for v in ig):
@@ -219,8 +206,8 @@ def _aiding(path, tab, vertical, vehicle):
             fk["ignores"] = tuple(ig)
         if "initial" in ft:
             wi = f"{wf}.initial"
-            _check_keys(ft["initial"], _INITIAL, wi)
-            ik = {k: _wrap(parse_vector, v, _INITIAL[k], f"{wi}.{k}") for k, v in ft["initial"].items()}
+            check_keys(ft["initial"], _INITIAL, wi)
+            ik = {k: at(parse_vector, v, _INITIAL[k], f"{wi}.{k}") for k, v in ft["initial"].items()}
             fk["initial"] = _build(InitialErrors, ik, wi)
         fm = _build(FilterModel, fk, wf)
     else:
@@ -231,37 +218,5 @@ def _aiding(path, tab, vertical, vehicle):
 def _build(cls, kw, where):
     try:
         return cls(**kw)
-    except (ScenarioError, ValueError) as exc:
+    except RinscovError as exc:
         raise ModelFileError(f"{where}: {exc}") from None
-
-
-PAPER_SCENARIOS = {
-    "4-position IMU 1": "paper_4pos_imu1.toml",
-    "6-position IMU 1": "paper_6pos_imu1.toml",
-    "6-position IMU 2": "paper_6pos_imu2.toml",
-    "joint, policy paper": "paper_joint.toml",
-    "joint, policy hold": "paper_joint_hold.toml",
-}
-"""The scenarios of the paper's section 4.1 comparison (label -> file)."""
-
-
-def default_scenario_dir():
-    """``models/scenarios`` of the source tree, or None when not found."""
-    here = os.path.dirname(os.path.abspath(__file__))
-    d = os.path.join(os.path.dirname(here), "models", "scenarios")
-    return d if os.path.isdir(d) else None
-
-
-def paper_scenarios(directory=None):
-    """The section 4.1 scenarios as ``{label: Scenario}`` for
-    :func:`rinscov.budget.reproduction_table`.
-
-    Parameters
-    ----------
-    directory : str or path-like, optional
-        Folder holding the scenario files; default :func:`default_scenario_dir`.
-    """
-    directory = directory or default_scenario_dir()
-    if directory is None:
-        raise ModelFileError("cannot find models/scenarios; pass the directory")
-    return {label: load_scenario(os.path.join(directory, f)) for label, f in PAPER_SCENARIOS.items()}

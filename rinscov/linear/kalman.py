@@ -1,6 +1,6 @@
 """Kalman analysis: aiding measurements inside the linear covariance analysis.
 
-The error state ``x`` of :mod:`rinscov.errormodel` (computed minus true) is
+The error state ``x`` of :mod:`rinscov.linear.errormodel` (computed minus true) is
 what an error-state Kalman filter estimates.  Between measurements the
 filter's estimate follows the same linear dynamics as the error, and after
 each update it is fed back (the navigation is corrected and the estimate
@@ -12,7 +12,7 @@ measurement times (``docs/kalman.md`` holds the equations)::
     P+  = (I - K H) P (I - K H)^T + K R K^T             (Joseph form)
 
 Measurements (:class:`rinscov.scenario.Measurement`) observe rows of
-:meth:`rinscov.errormodel.ErrorModel.output_map`: ``position`` the east and
+:meth:`rinscov.linear.errormodel.ErrorModel.output_map`: ``position`` the east and
 north position error (m), ``zero_velocity`` the velocity error of a vehicle
 at rest (m/s; east, north and, with a free or damped vertical channel, up),
 ``depth`` the vertical position error (m; free or damped channel only).
@@ -48,18 +48,19 @@ import math
 import numpy as np
 from filterpy.kalman import KalmanFilter
 
-from . import earth
+from ..errors import RinscovError
+from .. import earth
 from .errormodel import ErrorModel, N_NAV, OUTPUTS
 from .propagate import UpdateEvent, propagate_scenario
-from .scenario import Aiding, FilterModel, Measurement
+from ..scenario import Aiding, FilterModel, Measurement
 
 MEASURED_ROWS = {"position": (0, 1), "zero_velocity": (3, 4, 5), "depth": (2,)}
-"""Rows of :data:`rinscov.errormodel.OUTPUTS` each measurement kind observes
+"""Rows of :data:`rinscov.linear.errormodel.OUTPUTS` each measurement kind observes
 (``zero_velocity`` drops ``vel_U`` when the vertical channel is fixed)."""
 TIME_TOL = 1e-6          # s: update times closer than this are one update
 
 
-class KalmanError(ValueError):
+class KalmanError(RinscovError):
     """A Kalman analysis that cannot be done as asked; the message says why."""
 
 
@@ -314,7 +315,7 @@ def update_schedule(aiding, duration):
 @dataclass
 class UpdateRecord:
     """One update: its time (s), the measurement kinds, and the variances of
-    the nine :data:`~rinscov.errormodel.OUTPUTS` just before and just after."""
+    the nine :data:`~rinscov.linear.errormodel.OUTPUTS` just before and just after."""
     time: float
     kinds: tuple
     prior_var: np.ndarray
@@ -643,7 +644,7 @@ def kalman_scenario(scenario, aiding=None, times=None, unaided=True, formulation
         budget times)
     unaided : bool, also propagate the free-inertial errors for comparison
     formulation, method, step, quad_nodes, progress : as in
-        :func:`rinscov.propagate.propagate_scenario` (the updates are
+        :func:`rinscov.linear.propagate.propagate_scenario` (the updates are
         honoured on the fast path and step by step)
 
     Returns

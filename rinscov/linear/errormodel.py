@@ -61,11 +61,12 @@ import math
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from . import earth
-from .frames import skew
-from .fusion import Selector
-from .imu import OFF_DIAGONAL, PARAMETERS
-from .timeline import Timeline
+from ..errors import RinscovError
+from .. import earth
+from ..frames import skew
+from ..fusion import Selector
+from ..imu import OFF_DIAGONAL, PARAMETERS
+from ..timeline import Timeline
 
 NAV_PSI = ("psi_E", "psi_N", "psi_U", "dv_E", "dv_N", "dv_U", "dr_E", "dr_N", "dr_U")
 NAV_PHI = ("phi_E", "phi_N", "phi_U", "dv_E", "dv_N", "dv_U", "dlat", "dlon", "dh")
@@ -79,7 +80,7 @@ FORMULATIONS = ("psi", "phi")
 STRAPDOWN_PERIOD = 600.0
 
 
-class ModelError(ValueError):
+class ModelError(RinscovError):
     """A model that cannot be built for the scenario given."""
 
 

@@ -3,7 +3,7 @@ refs. 14-17, against which sensor-level joint fusion is compared.
 
 Each INS runs its own scheme (the members of a joint schedule, each with its
 lag) on its own IMU and navigates alone; its errors follow the shared linear
-model (:mod:`rinscov.errormodel`, :mod:`rinscov.propagate`).  Two ways of
+model (:mod:`rinscov.linear.errormodel`, :mod:`rinscov.linear.propagate`).  Two ways of
 fusing the two *outputs*:
 
 ``average``  the mean of the two position solutions: error ``(dr_1 + dr_2)/2``,
@@ -28,7 +28,7 @@ sum/difference pair, and as the dimension of the unobservable subspace of
 the one-cycle system (normalised by the prior sigmas).
 
 Sensor constants are treated as random constants with the stated values as
-1-sigma (the covariance view of :func:`rinscov.propagate.propagate_scenario`);
+1-sigma (the covariance view of :func:`rinscov.linear.propagate.propagate_scenario`);
 the deterministic columns propagate the stated values themselves through the
 same filter gains (the filter sees the exact difference of the two errors).
 """
@@ -37,7 +37,8 @@ import math
 
 import numpy as np
 
-from .earth import ARCSEC
+from ..errors import RinscovError
+from ..earth import ARCSEC
 
 MEASURES = {"position": (0, 1), "position+velocity": (0, 1, 3, 4),
             "all": (0, 1, 3, 4, 6, 7, 8)}
@@ -54,7 +55,7 @@ KEY_TERMS = ("dr_E", "dr_N", "psi_U", "gyro_bias_x", "gyro_bias_y", "gyro_bias_z
 position, the azimuth, and the sensor constants of paper eqs. 13-18."""
 
 
-class OutputFusionError(ValueError):
+class OutputFusionError(RinscovError):
     """An output-fusion request that cannot be honoured."""
 
 
@@ -63,7 +64,7 @@ def lagged_scheme(scheme, lag):
     cycle: the same segments, cyclically shifted so that time 0 is phase
     ``-lag``.  The shift must land on a segment boundary where the mount is at
     its start orientation (the scheme then starts there unchanged)."""
-    from .timeline import Timeline
+    from ..timeline import Timeline
     T = scheme.period
     ph = (-float(lag)) % T
     if ph == 0.0 or abs(ph - T) < 1e-9 * T:
@@ -90,7 +91,7 @@ class _Ins:
 def _build_ins(scheme, imu, latitude, interval, duration, scenario_kw):
     from .errormodel import ErrorModel
     from .propagate import Propagator
-    from .scenario import Scenario
+    from ..scenario import Scenario
     sc = Scenario(name=f"single {scheme.name}", imus=(imu,), scheme=scheme, latitude=float(latitude),
                   duration=float(duration), **scenario_kw)
     model = ErrorModel(sc)
@@ -153,7 +154,7 @@ class OutputFusionResult:
     kalman_budget: dict = field(default_factory=dict)
 
     def to_text(self, nmi=True):
-        from .earth import NMI
+        from ..earth import NMI
         u, f = ("nmi", 1.0 / NMI) if nmi else ("m", 1.0)
         rows = [(f"INS {k + 1} alone", s) for k, s in enumerate(self.single)]
         rows += [("output average", self.average), (f"output Kalman ({self.measure})", self.kalman)]
@@ -290,7 +291,7 @@ def output_fusion(schedule, imus, latitude=math.radians(45.0), times=(3600.0, 86
     joint = {}
     if joint_policies:
         from .propagate import propagate_scenario
-        from .scenario import Scenario
+        from ..scenario import Scenario
         for p in joint_policies:
             sc = Scenario(name=f"joint {schedule.name}", imus=tuple(imus), schedule=schedule, policy=p,
                           latitude=float(latitude), duration=duration, **kw)
@@ -390,7 +391,7 @@ class BudgetComparison:
     det: np.ndarray
 
     def to_text(self):
-        from .earth import NMI
+        from ..earth import NMI
         w = max(len(t) for t in self.types + ("total 1-sigma",)) + 2
         cw = [max(12, len(c) + 2) for c in self.columns]
 
@@ -412,7 +413,7 @@ def budget_comparison(schedule, imus, latitude=math.radians(45.0), at=259200.0, 
                       interval=60.0, measure="position", sigma=None, scenario_kw=None):
     """Per-source-type budgets of the horizontal position error at ``at``:
     each INS alone, the output average, the output Kalman filter and
-    sensor-level joint fusion (:func:`rinscov.budget.budget_scenario` for the
+    sensor-level joint fusion (:func:`rinscov.linear.budget.budget_scenario` for the
     single and joint scenarios; the average's variances are the singles'
     over four; the filter's from its gain sequence, white noise lumped).
 
@@ -433,7 +434,7 @@ def budget_comparison(schedule, imus, latitude=math.radians(45.0), at=259200.0, 
     BudgetComparison
     """
     from .budget import budget_scenario
-    from .scenario import Scenario
+    from ..scenario import Scenario
     kw = dict(scenario_kw or {})
     res = output_fusion(schedule, imus, latitude, times=(at,), interval=interval, measure=measure,
                         sigma=sigma, joint_policies=(), scenario_kw=kw)

@@ -1,14 +1,14 @@
 """The static error dynamics as a linear system (python-control).
 
 At rest at latitude ``L`` (height ``h``, vertical channel fixed) the
-navigation block of :class:`rinscov.errormodel.ErrorModel` is constant; with
+navigation block of :class:`rinscov.linear.errormodel.ErrorModel` is constant; with
 the sensor errors resolved in n as inputs it is the state-space system::
 
     d x/dt = F x + B u,   x = (psi, dv, dr) (9),
     u = (E_E, E_N, E_U, G_E, G_N, G_U)  = (C_nb C_bp d_omega_p, C_nb C_bp d_f_p)
 
 with ``B = [[-I, 0], [0, I], [0, 0]]`` (paper eqs. 9-10 enter the psi and
-velocity equations with these signs, see :mod:`rinscov.errormodel`), the
+velocity equations with these signs, see :mod:`rinscov.linear.errormodel`), the
 fixed vertical inputs and states removed from the dynamics, and the nine
 states as outputs.
 
@@ -39,8 +39,8 @@ import math
 
 import numpy as np
 
-from . import earth
-from .schemes import SchemeError
+from .. import earth
+from ..schemes import SchemeError
 
 class ModesError(SchemeError):
     """A modes request that cannot be honoured (a ValueError; the CLI prints
@@ -54,7 +54,7 @@ VERTICAL = (5, 8)        # dv_U, dr_U: held at zero (vertical channel fixed)
 
 def static_F(lat, h=0.0, formulation="psi"):
     """Navigation block ``F`` (9, 9) of the shared error model at rest,
-    vertical channel fixed (:class:`rinscov.errormodel.ErrorModel`).
+    vertical channel fixed (:class:`rinscov.linear.errormodel.ErrorModel`).
 
     Parameters
     ----------
@@ -64,11 +64,11 @@ def static_F(lat, h=0.0, formulation="psi"):
         Height above the ellipsoid.
     formulation : str
         Error-state formulation passed to
-        :class:`rinscov.errormodel.ErrorModel` (default ``"psi"``).
+        :class:`rinscov.linear.errormodel.ErrorModel` (default ``"psi"``).
     """
     from .errormodel import ErrorModel
-    from .imu import ImuErrors
-    from .scenario import Scenario, VerticalChannel
+    from ..imu import ImuErrors
+    from ..scenario import Scenario, VerticalChannel
     sc = Scenario(name="static", imus=(ImuErrors("none"),), latitude=float(lat), height=float(h),
                   duration=86400.0, vertical=VerticalChannel("fixed"))
     return np.array(ErrorModel(sc, formulation=formulation).F_nav(0.0), dtype=float)

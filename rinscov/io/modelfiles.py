@@ -6,76 +6,13 @@ One loader per kind of file, chosen by the file's top table: ``[imu]``,
 unknown keys are errors, so a misspelt key never passes silently.
 """
 import math
-import os
-import tomllib
 
-from . import modulation
-from .imu import ImuErrors, SensorErrors
-from .schemes import (Cancellation, FusionTable, JointSchedule, Rotate, Scheme,
-                      SchemeError, Stop, from_psins_rows)
-from .units import UnitError, parse, parse_matrix, parse_vector
-
-
-class ModelFileError(ValueError):
-    """A model file that cannot be used; the message says where and why."""
-
-
-def read_toml(path):
-    """Parsed TOML of ``path`` (dict); broken TOML or a missing file is a
-    :class:`ModelFileError`."""
-    try:
-        with open(path, "rb") as fh:
-            return tomllib.load(fh)
-    except FileNotFoundError:
-        raise ModelFileError(f"{path}: no such file") from None
-    except IsADirectoryError:
-        raise ModelFileError(f"{path}: is a directory, expected a TOML file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ModelFileError(f"{path}: broken TOML: {exc}") from None
-
-
-def _check_keys(table, allowed, where, required=()):
-    if not isinstance(table, dict):
-        raise ModelFileError(f"{where}: expected a table, got {type(table).__name__}")
-    unknown = sorted(set(table) - set(allowed))
-    if unknown:
-        raise ModelFileError(f"{where}: unknown key(s) {', '.join(unknown)}; "
-                             f"allowed: {', '.join(sorted(allowed))}")
-    missing = [k for k in required if k not in table]
-    if missing:
-        raise ModelFileError(f"{where}: missing key(s) {', '.join(missing)}")
-
-
-def _str(table, key, where, default=None):
-    v = table.get(key, default)
-    if v is not None and not isinstance(v, str):
-        raise ModelFileError(f"{where}.{key}: expected a string, got {v!r}")
-    return v
-
-
-def _wrap(fn, *args):
-    try:
-        return fn(*args)
-    except (UnitError, SchemeError, ValueError) as exc:
-        if isinstance(exc, ModelFileError):
-            raise
-        raise ModelFileError(str(exc)) from None
-
-
-def kind_of(path):
-    """``"imu"``, ``"scheme"``, ``"schedule"`` or ``"scenario"``.
-
-    Parameters
-    ----------
-    path : str or path-like
-        A model file; it must hold exactly one of those top-level tables.
-    """
-    data = read_toml(path)
-    kinds = [k for k in ("imu", "scheme", "schedule", "scenario") if k in data]
-    if len(kinds) != 1:
-        raise ModelFileError(f"{path}: expected exactly one of the tables [imu], [scheme], "
-                             f"[schedule], [scenario]; found {kinds or 'none'}")
-    return kinds[0]
+from .. import modulation
+from ..errors import RinscovError
+from ..imu import ImuErrors, SensorErrors
+from ..schemes import Cancellation, FusionTable, JointSchedule, Rotate, Scheme, SchemeError, Stop, from_psins_rows
+from .tables import ModelFileError, at, check_keys, read_toml, reference, string
+from .units import parse, parse_matrix, parse_vector
 
 
 # ---------------------------------------------------------------- IMU sets
@@ -89,24 +26,24 @@ ASYMMETRY_CONVENTIONS = ("half-difference", "full-difference")
 
 
 def _sensor(table, keys, white_key, rw_key, where, halve_asym):
-    _check_keys(table, keys, where)
+    check_keys(table, keys, where)
     kw = {}
     for key, kind in keys.items():
         if key not in table:
             continue
         w = f"{where}.{key}"
         if key == "misalignment":
-            kw["misalignment"] = _wrap(parse_matrix, table[key], kind, w)
+            kw["misalignment"] = at(parse_matrix, table[key], kind, w)
         elif key == "correlation_time":
-            kw["correlation_time"] = _wrap(parse, table[key], kind, w)
+            kw["correlation_time"] = at(parse, table[key], kind, w)
         else:
             name = {"asymmetry": "asym", white_key: "white", rw_key: "random_walk"}.get(key, key)
-            kw[name] = _wrap(parse_vector, table[key], kind, w)
+            kw[name] = at(parse_vector, table[key], kind, w)
     if "asym" in kw and halve_asym:
         kw["asym"] = kw["asym"] / 2.0
     try:
         return SensorErrors(**kw)
-    except ValueError as exc:
+    except RinscovError as exc:
         raise ModelFileError(f"{where}: {exc}") from None
 
 
@@ -127,21 +64,21 @@ def load_imu(path, data=None):
         ``path`` when omitted.
     """
     data = read_toml(path) if data is None else data
-    _check_keys(data, ("imu", "gyro", "accel"), str(path), required=("imu",))
+    check_keys(data, ("imu", "gyro", "accel"), str(path), required=("imu",))
     head = data["imu"]
     w = f"{path}: imu"
-    _check_keys(head, ("name", "source", "notes", "asymmetry_convention", "misalignment_signs"), w,
+    check_keys(head, ("name", "source", "notes", "asymmetry_convention", "misalignment_signs"), w,
                 required=("name",))
-    conv = _str(head, "asymmetry_convention", w, "half-difference")
+    conv = string(head, "asymmetry_convention", w, "half-difference")
     if conv not in ASYMMETRY_CONVENTIONS:
         raise ModelFileError(f"{w}.asymmetry_convention: expected one of {ASYMMETRY_CONVENTIONS}, got {conv!r}")
     halve = conv == "full-difference"
     gyro = _sensor(data.get("gyro", {}), _GYRO_KEYS, "arw", "rate_random_walk", f"{path}: gyro", halve)
     accel = _sensor(data.get("accel", {}), _ACCEL_KEYS, "vrw", "accel_random_walk", f"{path}: accel", halve)
-    notes = "; ".join(x for x in (_str(head, "source", w), _str(head, "notes", w),
-                                  _str(head, "misalignment_signs", w),
+    notes = "; ".join(x for x in (string(head, "source", w), string(head, "notes", w),
+                                  string(head, "misalignment_signs", w),
                                   f"asymmetry given as {conv}") if x)
-    return ImuErrors(name=_str(head, "name", w), gyro=gyro, accel=accel, notes=notes)
+    return ImuErrors(name=string(head, "name", w), gyro=gyro, accel=accel, notes=notes)
 
 
 # ----------------------------------------------------------------- schemes
@@ -155,7 +92,7 @@ def _segment(seg, defaults, where):
     if ("rotate" in seg) == ("stop" in seg):
         raise ModelFileError(f"{where}: a segment needs exactly one of 'rotate = \"z\"' or 'stop = \"60 s\"'")
     if "rotate" in seg:
-        _check_keys(seg, _SEG_ROTATE, where, required=("angle",))
+        check_keys(seg, _SEG_ROTATE, where, required=("angle",))
         axis = seg["rotate"]
         if axis not in ("x", "y", "z"):
             raise ModelFileError(f"{where}.rotate: expected axis 'x', 'y' or 'z', got {axis!r}")
@@ -163,26 +100,26 @@ def _segment(seg, defaults, where):
         if rate is None:
             raise ModelFileError(f"{where}.rate: missing (give it here or in [scheme] rate)")
         accel = seg.get("accel", defaults.get("accel"))
-        return _wrap(lambda: Rotate(
+        return at(lambda: Rotate(
             axis=axis, angle=parse(seg["angle"], "angle", f"{where}.angle"),
             rate=parse(rate, "rate", f"{where}.rate"),
             accel=math.inf if accel is None else parse(accel, "angular_accel", f"{where}.accel"),
-            label=_str(seg, "label", where, ""), frame=_str(seg, "frame", where)))
-    _check_keys(seg, _SEG_STOP, where)
+            label=string(seg, "label", where, ""), frame=string(seg, "frame", where)))
+    check_keys(seg, _SEG_STOP, where)
     dur = seg["stop"]
     if dur == "derive":
-        sym = _str(seg, "symbol", where)
+        sym = string(seg, "symbol", where)
         if not sym:
             raise ModelFileError(f"{where}: stop = \"derive\" needs a symbol = \"...\" naming the dwell")
-        return Stop(math.nan, label=_str(seg, "label", where, ""), symbol=sym)
-    d = _wrap(parse, dur, "time", f"{where}.stop")
+        return Stop(math.nan, label=string(seg, "label", where, ""), symbol=sym)
+    d = at(parse, dur, "time", f"{where}.stop")
     if not d > 0:
         raise ModelFileError(f"{where}.stop: a dwell must be positive, got {dur!r}")
-    return Stop(d, label=_str(seg, "label", where, ""), symbol=_str(seg, "symbol", where))
+    return Stop(d, label=string(seg, "label", where, ""), symbol=string(seg, "symbol", where))
 
 
 def _cancellation(table, where):
-    _check_keys(table, ("rest", "coupling", "tolerance"), where)
+    check_keys(table, ("rest", "coupling", "tolerance"), where)
     for key in ("rest", "coupling"):
         v = table.get(key, [])
         if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
@@ -190,7 +127,7 @@ def _cancellation(table, where):
         for term in v:
             try:
                 modulation.parse_claim(term)
-            except ValueError as exc:
+            except RinscovError as exc:
                 raise ModelFileError(f"{where}.{key}: {exc}") from None
     tol = table.get("tolerance", 1e-9)
     if not isinstance(tol, (int, float)) or isinstance(tol, bool) or not tol > 0:
@@ -215,52 +152,48 @@ def load_scheme(path, data=None):
         ``path`` when omitted.
     """
     data = read_toml(path) if data is None else data
-    _check_keys(data, ("scheme", "segment", "cancels", "derive"), str(path), required=("scheme",))
+    check_keys(data, ("scheme", "segment", "cancels", "derive"), str(path), required=("scheme",))
     head = data["scheme"]
     w = f"{path}: scheme"
-    _check_keys(head, ("name", "description", "axes_frame", "closed", "rate", "accel", "psins_rows"),
+    check_keys(head, ("name", "description", "axes_frame", "closed", "rate", "accel", "psins_rows"),
                 w, required=("name",))
     closed = head.get("closed", True)
     if not isinstance(closed, bool):
         raise ModelFileError(f"{w}.closed: expected true or false, got {closed!r}")
     cancels = _cancellation(data.get("cancels", {}), f"{path}: cancels")
-    common = dict(name=_str(head, "name", w), axes_frame=_str(head, "axes_frame", w, "p"),
-                  closed=closed, cancels=cancels, description=_str(head, "description", w, ""))
+    common = dict(name=string(head, "name", w), axes_frame=string(head, "axes_frame", w, "p"),
+                  closed=closed, cancels=cancels, description=string(head, "description", w, ""))
     if "psins_rows" in head:
         if "segment" in data:
             raise ModelFileError(f"{w}: give either psins_rows or [[segment]] tables, not both")
-        scheme = _wrap(lambda: from_psins_rows(head["psins_rows"], **common))
+        scheme = at(lambda: from_psins_rows(head["psins_rows"], **common))
     else:
         segs = data.get("segment")
         if not isinstance(segs, list) or not segs:
             raise ModelFileError(f"{path}: expected one or more [[segment]] tables")
         defaults = {k: head[k] for k in ("rate", "accel") if k in head}
         segments = tuple(_segment(s, defaults, f"{path}: segment[{i + 1}]") for i, s in enumerate(segs))
-        scheme = _wrap(lambda: Scheme(segments=segments, **common))
+        scheme = at(lambda: Scheme(segments=segments, **common))
     if scheme.symbols:
         der = data.get("derive")
         if der is None:
             raise ModelFileError(f"{path}: dwells {', '.join(scheme.symbols)} are to be derived but "
                                  "there is no [derive] table saying what they null")
-        _check_keys(der, ("null",), f"{path}: derive", required=("null",))
+        check_keys(der, ("null",), f"{path}: derive", required=("null",))
         null = der["null"]
         if not isinstance(null, list) or not all(isinstance(x, str) for x in null):
             raise ModelFileError(f"{path}: derive.null: expected a list of bias term names")
         try:
             values = modulation.derive_dwells(scheme, null)
-        except (ValueError, SchemeError) as exc:
+        except RinscovError as exc:
             raise ModelFileError(f"{path}: derive: {exc}") from None
         scheme = scheme.with_dwells(values)
     try:
-        from .timeline import Timeline
+        from ..timeline import Timeline
         Timeline(scheme)
     except SchemeError as exc:
         raise ModelFileError(f"{path}: {exc}") from None
     return scheme
-
-
-def _resolve(base, rel):
-    return rel if os.path.isabs(rel) else os.path.join(os.path.dirname(os.path.abspath(base)), rel)
 
 
 def load_schedule(path, data=None):
@@ -279,19 +212,19 @@ def load_schedule(path, data=None):
         ``path`` when omitted.
     """
     data = read_toml(path) if data is None else data
-    _check_keys(data, ("schedule", "member", "table", "cancels"), str(path), required=("schedule", "member"))
+    check_keys(data, ("schedule", "member", "table", "cancels"), str(path), required=("schedule", "member"))
     head = data["schedule"]
     w = f"{path}: schedule"
-    _check_keys(head, ("name", "description"), w, required=("name",))
+    check_keys(head, ("name", "description"), w, required=("name",))
     imus = data["member"]
     if not isinstance(imus, list) or len(imus) < 2:
         raise ModelFileError(f"{path}: expected two or more [[member]] tables (one per IMU)")
     schemes, lags = [], []
     for i, entry in enumerate(imus):
         wi = f"{path}: member[{i + 1}]"
-        _check_keys(entry, ("scheme", "lag"), wi, required=("scheme",))
-        schemes.append(load_scheme(_resolve(path, _str(entry, "scheme", wi))))
-        lags.append(_wrap(parse, entry.get("lag", "0 s"), "time", f"{wi}.lag"))
+        check_keys(entry, ("scheme", "lag"), wi, required=("scheme",))
+        schemes.append(load_scheme(*reference(path, entry["scheme"], f"{wi}.scheme", "scheme")))
+        lags.append(at(parse, entry.get("lag", "0 s"), "time", f"{wi}.lag"))
     canc = dict(data.get("cancels", {}))
     policies = canc.pop("policies", ["paper"])
     if not isinstance(policies, list) or not all(isinstance(x, str) for x in policies):
@@ -300,41 +233,20 @@ def load_schedule(path, data=None):
     tables = []
     for i, t in enumerate(data.get("table", [])):
         wt = f"{path}: table[{i + 1}]"
-        _check_keys(t, ("name", "description", "rows"), wt, required=("name", "rows"))
+        check_keys(t, ("name", "description", "rows"), wt, required=("name", "rows"))
         rows = []
         for j, r in enumerate(t["rows"]):
             if not isinstance(r, list) or len(r) != 3 or not isinstance(r[0], int):
                 raise ModelFileError(f"{wt}.rows[{j + 1}]: expected [imu_number, \"start\", \"end\"]")
             if not 1 <= r[0] <= len(schemes):
                 raise ModelFileError(f"{wt}.rows[{j + 1}]: IMU number {r[0]} outside 1..{len(schemes)}")
-            rows.append((r[0] - 1, _wrap(parse, r[1], "time", f"{wt}.rows[{j + 1}][2]"),
-                         _wrap(parse, r[2], "time", f"{wt}.rows[{j + 1}][3]")))
-        tables.append(FusionTable(name=_str(t, "name", wt), rows=tuple(rows),
-                                  description=_str(t, "description", wt, "")))
+            rows.append((r[0] - 1, at(parse, r[1], "time", f"{wt}.rows[{j + 1}][2]"),
+                         at(parse, r[2], "time", f"{wt}.rows[{j + 1}][3]")))
+        tables.append(FusionTable(name=string(t, "name", wt), rows=tuple(rows),
+                                  description=string(t, "description", wt, "")))
     try:
-        return JointSchedule(name=_str(head, "name", w), schemes=tuple(schemes), lags=tuple(lags),
-                             tables=tuple(tables), description=_str(head, "description", w, ""),
+        return JointSchedule(name=string(head, "name", w), schemes=tuple(schemes), lags=tuple(lags),
+                             tables=tuple(tables), description=string(head, "description", w, ""),
                              cancels=cancels, cancels_policies=tuple(policies))
     except SchemeError as exc:
         raise ModelFileError(f"{path}: {exc}") from None
-
-
-def load(path):
-    """Load any model file; returns the dataclass of its kind.
-
-    Parameters
-    ----------
-    path : str or path-like
-        An ``[imu]``, ``[scheme]``, ``[schedule]`` or ``[scenario]`` file
-        (see :func:`kind_of`).
-    """
-    kind = kind_of(path)
-    data = read_toml(path)
-    if kind == "imu":
-        return load_imu(path, data)
-    if kind == "scheme":
-        return load_scheme(path, data)
-    if kind == "schedule":
-        return load_schedule(path, data)
-    from .scenariofiles import load_scenario
-    return load_scenario(path, data)

@@ -1,0 +1,34 @@
+"""Files: quantities with units (:mod:`.units`), safe TOML reading and the
+checks loaders share (:mod:`.tables`), model files (:mod:`.modelfiles`),
+scenario files (:mod:`.scenariofiles`), the built-in models
+(:mod:`.builtin`) and atomic output (:mod:`.atomic`).
+
+The border between the outside world and the SI floats of the numerics:
+everything here reads or writes files; nothing numeric depends on it.
+"""
+import os
+
+from .tables import ModelFileError, kind_of, kind_of_data, read_toml
+
+__all__ = ["ModelFileError", "kind_of", "load", "read_toml"]
+
+
+def load(path: str | os.PathLike):
+    """Load any model file (read once); returns the dataclass of its kind.
+
+    Parameters
+    ----------
+    path : str or path-like
+        An ``[imu]``, ``[scheme]``, ``[schedule]`` or ``[scenario]`` file
+        (see :func:`rinscov.io.tables.kind_of`).
+
+    Returns
+    -------
+    ImuErrors, Scheme, JointSchedule or Scenario
+    """
+    from .modelfiles import load_imu, load_schedule, load_scheme
+    from .scenariofiles import load_scenario
+    data = read_toml(path)
+    loader = {"imu": load_imu, "scheme": load_scheme, "schedule": load_schedule,
+              "scenario": load_scenario}[kind_of_data(data, path)]
+    return loader(path, data)
