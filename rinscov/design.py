@@ -61,9 +61,9 @@ independently of the solver (closed-form integrals of the final, polished
 solution) and, for fusion designs, the same criteria evaluated for the
 comparison policies (``paper``, ``hold``).
 """
-from dataclasses import dataclass, field, replace
 import math
 import warnings
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -733,12 +733,12 @@ def design_fusion(schedule: JointSchedule, objective="noise", imus=None, sensor=
         obj = noise
     elif objective == "ripple":
         peak = cp.Variable()
-        for (k, i), (dx, dy) in devs.items():
+        for (dx, dy) in devs.values():
             cons.append(cp.norm(cp.vstack([dx, dy]), 2, axis=0) <= peak)
         obj = peak
     elif objective == "ripple_rms":
         terms = []
-        for (k, i), ds in devs.items():
+        for ds in devs.values():
             for dj in ds:
                 d0, d1 = dj[:-1], dj[1:]
                 w6 = np.sqrt(iv.lengths / (6.0 * T))

@@ -20,7 +20,7 @@ from .errors import RinscovError
 from .fusion import Selector
 from .io import ModelFileError, kind_of, load
 from .io.modelfiles import load_imu
-from .schemes import JointSchedule, Scheme, SchemeError
+from .schemes import JointSchedule, Scheme
 
 
 @dataclass(frozen=True)
@@ -124,8 +124,9 @@ def check_files(paths, lat_deg=45.0):
 def _fmt_table(columns, rows):
     w = [max(len(str(c)), *(len(str(r[i])) for r in rows)) if rows else len(str(c))
          for i, c in enumerate(columns)]
-    line = lambda r: "  ".join(str(v).ljust(w[i]) if i < 2 or not _num(v) else str(v).rjust(w[i])
-                               for i, v in enumerate(r))
+    def line(r):
+        return "  ".join(str(v).ljust(w[i]) if i < 2 or not _num(v) else str(v).rjust(w[i])
+                                   for i, v in enumerate(r))
     return "\n".join([line(columns), "  ".join("-" * x for x in w)] + [line(r) for r in rows])
 
 
@@ -151,7 +152,7 @@ def to_text(rep: GateReport):
              "ok" if r.passed else "FAIL"] for r in rep.rows]
     out = [_fmt_table(cols, rows)] if rows else []
     n_fail = sum(not r.passed for r in rep.rows)
-    for f, msg in rep.errors:
+    for _f, msg in rep.errors:
         out.append(f"error: {msg}")
     out.append(f"{len(rep.rows) - n_fail} passed, {n_fail} failed"
                + (f", {len(rep.errors)} file error(s)" if rep.errors else "")

@@ -57,9 +57,9 @@ mount angle (at least 64 samples) and each bracketed sign change refined by
 there; the integral error this makes is of the third order in their
 separation.
 """
-from dataclasses import dataclass
 import math
 import warnings
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.integrate import IntegrationWarning, quad
@@ -973,7 +973,7 @@ def derive_dwells(scheme: Scheme, null):
     tl = Timeline(unit)
     fixed = np.zeros((3, 3))
     coef = {s: np.zeros((3, 3)) for s in syms}
-    for k, seg in enumerate(unit.segments):
+    for k, _seg in enumerate(unit.segments):
         a = tl.starts[k]
         block = tl.integral_C_bp(a, a + tl.durations[k])
         orig = scheme.segments[k]

@@ -45,8 +45,8 @@ depth) and the :class:`FilterModel` the filter assumes (by default the true
 model; otherwise a consider analysis gives the true covariance of the
 mismatched filter).  The free-inertial analyses ignore it.
 """
-from dataclasses import dataclass, field
 import math
+from dataclasses import dataclass, field
 
 import numpy as np
 

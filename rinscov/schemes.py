@@ -6,8 +6,8 @@ IMU mount; a :class:`JointSchedule` is several schemes run together with lags
 (rad, rad/s, rad/s^2, s); file loading and units live in
 :mod:`rinscov.io.modelfiles`.
 """
-from dataclasses import dataclass, field, replace
 import math
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 

@@ -20,9 +20,9 @@ over the segment.  The numbers of a scheme become the paper's symbols:
 the scheme files in ``models/schemes`` and pairs each with the result the
 paper prints.
 """
+import math
 from dataclasses import dataclass
 from fractions import Fraction
-import math
 
 import sympy as sp
 

@@ -11,8 +11,8 @@ Segments are split into at most three *pieces* on which the angle is a
 quadratic polynomial of time (acceleration, constant rate, deceleration):
 ``theta(s) = theta_s + w_s * s + 0.5 * alpha * s**2``.
 """
-from dataclasses import dataclass
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.special import fresnel

@@ -38,14 +38,14 @@ sys.path.insert(0, ROOT)
 sys.path.insert(0, os.path.join(ROOT, "tests"))   # the python-ins reference
 
 from rinscov import io as modelfiles  # noqa: E402
-from rinscov.earth import ARCSEC, DEG, DEG_PER_H, NMI            # noqa: E402
-from rinscov.imu import ImuErrors, SensorErrors                  # noqa: E402
-from rinscov.timeline import Timeline                            # noqa: E402
-from rinscov.truth import Motion, TruthConfig, simulate          # noqa: E402
-from rinscov.truth.imugen import sensor_data                     # noqa: E402
-from rinscov.truth.simulate import _Run                          # noqa: E402
+from rinscov.earth import ARCSEC, DEG, DEG_PER_H, NMI  # noqa: E402
+from rinscov.imu import ImuErrors, SensorErrors  # noqa: E402
+from rinscov.timeline import Timeline  # noqa: E402
+from rinscov.truth import Motion, TruthConfig, simulate  # noqa: E402
+from rinscov.truth.imugen import sensor_data  # noqa: E402
+from rinscov.truth.simulate import _Run  # noqa: E402
 
-from pyins_reference import compare_with_pyins                   # noqa: E402
+from pyins_reference import compare_with_pyins  # noqa: E402
 
 LAT = 30.0 * DEG
 H72 = 72 * 3600.0
@@ -95,7 +95,7 @@ def generation_accuracy(six):
     for i in idx:
         I = tl.integral_C_bp(t[i], t[i + 1])
         mount = np.zeros(3)
-        for n, k, sa, sb in tl.chunks(t[i], t[i + 1]):
+        for _n, k, sa, sb in tl.chunks(t[i], t[i + 1]):
             a = tl._angle_rate(np.array([k]), np.array([sa]))[0][0]
             b = tl._angle_rate(np.array([k]), np.array([sb]))[0][0]
             mount += tl.u_p[k] * (b - a)
@@ -113,8 +113,9 @@ def generation_accuracy(six):
 def linear_cross_check(quick):
     """Truth against the linear model for the built-in scenarios."""
     import glob
-    from rinscov.linear.propagate import propagate_scenario
+
     from rinscov.io.scenariofiles import load_scenario
+    from rinscov.linear.propagate import propagate_scenario
     from rinscov.simulation import config_from_scenario
     from rinscov.truth import cross_check
     rows = {}

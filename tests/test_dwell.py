@@ -3,11 +3,12 @@ import math
 
 import pytest
 
-from conftest import model
 from rinscov.earth import DEG
 from rinscov.io import load
 from rinscov.modulation import derive_dwells, term_integrals
 from rinscov.schemes import Rotate, Scheme, SchemeError, Stop
+
+from conftest import model
 
 
 def test_four_position_ts2_from_file():

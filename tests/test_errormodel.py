@@ -7,12 +7,11 @@ import pytest
 
 from rinscov import earth
 from rinscov import io as modelfiles
-from rinscov.linear.errormodel import ErrorModel, ModelError, NAV_PHI, NAV_PSI, input_matrix
 from rinscov.frames import skew
-from rinscov.imu import ImuErrors, PARAMETERS, SensorErrors
+from rinscov.imu import PARAMETERS, ImuErrors, SensorErrors
+from rinscov.linear.errormodel import NAV_PHI, NAV_PSI, ErrorModel, ModelError, input_matrix
 from rinscov.linear.propagate import propagate_scenario
-from rinscov.scenario import (InitialErrors, Scenario, ScenarioError, VehicleMotion,
-                              VerticalChannel)
+from rinscov.scenario import InitialErrors, Scenario, ScenarioError, VehicleMotion, VerticalChannel
 
 MODELS = "models"
 SIDEREAL_DAY = 2.0 * math.pi / earth.OMEGA_IE

@@ -51,7 +51,7 @@ def test_selected_imu_is_stopped_on_a_fine_grid(schedule, policy):
 
 def test_hold_rule_switches_only_when_the_current_imu_starts_moving(schedule):
     sel = Selector(schedule, "hold")
-    for a, b, w in sel.pieces[:-1]:
+    for _a, b, w in sel.pieces[:-1]:
         k = int(np.argmax(w))
         assert not sel.timelines[k].is_stopped(np.array([b + 1e-6]))[0]
     # the hold rule does not reproduce the paper's split (MISSION: "does not give that split")
@@ -84,6 +84,7 @@ def _crossing_schedule():
     """Two IMUs whose stops run across t = 0: rotate 90 deg (30 s), stop 100 s,
     rotate -90 deg (30 s), stop 100 s; T = 260 s; lags 20 s and 50 s."""
     import math
+
     from rinscov.schemes import JointSchedule, Rotate, Scheme, Stop
     s = Scheme("x", (Rotate("z", math.radians(90), math.radians(3)), Stop(100.0, "B"),
                      Rotate("z", math.radians(-90), math.radians(3)), Stop(100.0, "A")))
@@ -105,7 +106,7 @@ def test_hold_rule_carries_the_held_imu_across_the_cycle_boundary():
     sel = Selector(_crossing_schedule(), "hold")
     T = sel.period
     # every switch happens when the held IMU starts to move, also at t = 0
-    for a, b, w in sel.pieces:
+    for _a, b, w in sel.pieces:
         k = int(np.argmax(w))
         end = b if b < T else b - T
         assert not sel.timelines[k].is_stopped(np.array([end + 1e-6]))[0] or b == T

@@ -12,15 +12,25 @@ from scipy.stats import chi2
 
 from rinscov import earth
 from rinscov import io as modelfiles
-from rinscov.linear.errormodel import ErrorModel, _dgravity
 from rinscov.imu import ImuErrors, SensorErrors
 from rinscov.io.modelfiles import ModelFileError
-from rinscov.linear.propagate import Propagator
-from rinscov.scenario import (Aiding, FilterModel, InitialErrors, Measurement, Scenario, ScenarioError,
-                              VerticalChannel)
 from rinscov.io.scenariofiles import load_scenario
 from rinscov.linear import kalman
-from rinscov.linear.kalman import JointStep, KalmanError, consider_joint, embedding_matrix, filter_scenario, fix_interval_table, joseph, kalman_gain, kalman_scenario, optimal_update
+from rinscov.linear.errormodel import ErrorModel, _dgravity
+from rinscov.linear.kalman import (
+    JointStep,
+    KalmanError,
+    consider_joint,
+    embedding_matrix,
+    filter_scenario,
+    fix_interval_table,
+    joseph,
+    kalman_gain,
+    kalman_scenario,
+    optimal_update,
+)
+from rinscov.linear.propagate import Propagator
+from rinscov.scenario import Aiding, FilterModel, InitialErrors, Measurement, Scenario, ScenarioError, VerticalChannel
 
 MODELS = "models"
 H1 = 3600.0

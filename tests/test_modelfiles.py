@@ -4,12 +4,13 @@ import textwrap
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from rinscov.earth import ARCSEC, DEG, DEG_PER_H, DEG_PER_SQRT_H, G0
 from rinscov.io import ModelFileError, load
-from rinscov.schemes import Rotate, Stop, from_psins_rows
 from rinscov.io.units import UnitError, parse
+from rinscov.schemes import Rotate, Stop, from_psins_rows
 
 from conftest import model
 

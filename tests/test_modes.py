@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from rinscov import earth
-from rinscov.linear import modes
 from rinscov.cli.design import modes_report
 from rinscov.frames import skew
 from rinscov.fusion import Selector
 from rinscov.io import load
+from rinscov.linear import modes
 from rinscov.timeline import Timeline
 
 from conftest import model

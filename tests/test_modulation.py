@@ -1,16 +1,16 @@
 """Modulation integrals: closed form against quadrature, against hand
 derivations (paper eqs. 13-18, 21-22) and the cancellation claims of the
 scheme files."""
-from dataclasses import replace
 import glob
 import math
 import os
+from dataclasses import replace
 
-from hypothesis import HealthCheck, given, settings, strategies as st
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
-from conftest import model
 from rinscov import modulation as md
 from rinscov.earth import DEG, DEG_PER_H, OMEGA_IE, gravity
 from rinscov.frames import dcm_from_euler_enu, rodrigues_split, rotation
@@ -18,6 +18,8 @@ from rinscov.fusion import Selector
 from rinscov.io import load
 from rinscov.schemes import Rotate, Scheme, Stop, from_psins_rows
 from rinscov.timeline import Timeline
+
+from conftest import model
 
 SCHEME_FILES = sorted(glob.glob(model("schemes", "*.toml")))
 LAT = 37.0 * DEG                    # not a special angle: cos and sin both "generic"

@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
+from rinscov.io import load
 from rinscov.linear import outputfusion as of
 from rinscov.linear.errormodel import ErrorModel
-from rinscov.io import load
 from rinscov.linear.propagate import run
 from rinscov.scenario import Scenario
 from rinscov.schemes import JointSchedule

@@ -8,8 +8,8 @@ from scipy.linalg import expm
 
 from rinscov import earth
 from rinscov import io as modelfiles
-from rinscov.linear.errormodel import ErrorModel
 from rinscov.imu import ImuErrors, SensorErrors
+from rinscov.linear.errormodel import ErrorModel
 from rinscov.linear.propagate import PropagationError, Propagator, UpdateEvent, propagate_scenario
 from rinscov.scenario import InitialErrors, Scenario
 

@@ -8,10 +8,10 @@ import pytest
 
 from rinscov import earth
 from rinscov import io as modelfiles
-from rinscov.io.modelfiles import ModelFileError
-from rinscov.scenario import Scenario
 from rinscov.io.builtin import PAPER_SCENARIOS, paper_scenarios
+from rinscov.io.modelfiles import ModelFileError
 from rinscov.io.scenariofiles import load_scenario
+from rinscov.scenario import Scenario
 
 SCEN = "models/scenarios"
 

@@ -7,11 +7,13 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from conftest import model
-from rinscov import modulation as md, symbolic as sy
+from rinscov import modulation as md
+from rinscov import symbolic as sy
 from rinscov.earth import DEG
 from rinscov.io import load
 from rinscov.schemes import Rotate, Scheme, SchemeError, Stop
+
+from conftest import model
 
 PAPER_SCHEMES = tuple(load(model("schemes", f + ".toml")) for f in ("continuous", "six_position", "joint_six_position"))
 

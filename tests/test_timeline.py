@@ -3,7 +3,8 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.integrate import quad
 
 from rinscov.frames import skew
@@ -72,7 +73,8 @@ def test_moments_against_quadrature():
     for k in range(3):
         a, b = 0.1 * tl.durations[k], 0.95 * tl.durations[k]
         m = tl.moments(k, a, b)
-        th = lambda tau: tl.theta(tl.starts[k] + tau)
+        def th(tau):
+            return tl.theta(tl.starts[k] + tau)
         for val, f in [(m.c1, lambda x: math.cos(th(x))), (m.s1, lambda x: math.sin(th(x))),
                        (m.c2, lambda x: math.cos(2 * th(x))), (m.s2, lambda x: math.sin(2 * th(x)))]:
             ref, _ = quad(f, a, b, epsabs=1e-15, epsrel=1e-14, limit=200,

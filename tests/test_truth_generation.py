@@ -68,7 +68,7 @@ def test_static_increments_match_closed_form(scheme):
         I = tl.integral_C_bp(ta, tb)
         # int omega_bp_p dt = u_p times the angle turned, chunk by chunk
         mount = np.zeros(3)
-        for n, k, sa, sb in tl.chunks(ta, tb):
+        for _n, k, sa, sb in tl.chunks(ta, tb):
             a = tl._angle_rate(np.array([k]), np.array([sa]))[0][0]
             b = tl._angle_rate(np.array([k]), np.array([sb]))[0][0]
             if sb >= tl.durations[k]:

@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from rinscov.atomic import OutputError
-
 from rinscov.earth import DEG
 from rinscov.imu import ImuErrors, SensorErrors
 from rinscov.truth import MonteCarloResult, ResultFileError, TruthConfig, TruthResult, simulate

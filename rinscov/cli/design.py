@@ -136,9 +136,9 @@ def run(args):
 # numeric module.
 def _target(path):
     """(label, timelines, weights, period, breaks) of a scheme, schedule or scenario file."""
+    from ..fusion import Selector
     from ..io import kind_of, load
     from ..timeline import Timeline
-    from ..fusion import Selector
     kind = kind_of(path)
     obj = load(path)
     if kind == "scenario":

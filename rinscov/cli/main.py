@@ -82,8 +82,8 @@ def cmd_propagate(args):
     optionally write CSV or JSON; ``args`` are the parsed arguments; returns
     the exit status.
     """
-    from ..linear.propagate import propagate_scenario
     from ..io.scenariofiles import load_scenario
+    from ..linear.propagate import propagate_scenario
     sc = load_scenario(args.scenario)
     res = propagate_scenario(sc, times=_times(args.times) if args.times else None,
                              covariance=not args.no_covariance,
@@ -101,6 +101,7 @@ def cmd_propagate(args):
 def _propagation_summary(res):
     """A few rows of a PropagationResult: position, velocity, attitude."""
     import numpy as np
+
     from ..earth import ARCSEC, NMI
     t = res.time
     picks = sorted({int(np.argmin(np.abs(t - x))) for x in (3600.0, 86400.0, t[-1])})
@@ -121,8 +122,8 @@ def cmd_budget(args):
     (:func:`rinscov.linear.budget.budget_scenario`) as text, Markdown, CSV or JSON;
     ``args`` are the parsed arguments; returns the exit status.
     """
-    from ..linear.budget import budget_scenario
     from ..io.scenariofiles import load_scenario
+    from ..linear.budget import budget_scenario
     sc = load_scenario(args.scenario)
     kw = {"times": tuple(_times(args.times))} if args.times else {}
     res = budget_scenario(sc, **kw)
@@ -141,9 +142,9 @@ def cmd_kalman(args):
     fix-interval table (:func:`rinscov.linear.kalman.fix_interval_table`); ``args``
     are the parsed arguments; returns the exit status.
     """
-    from ..linear import kalman
     from ..io.scenariofiles import load_scenario
     from ..io.units import parse
+    from ..linear import kalman
     sc = load_scenario(args.scenario)
     times = tuple(_times(args.times)) if args.times else None
     if args.fix_table:
@@ -178,8 +179,8 @@ def cmd_simulate(args):
     import numpy as np
 
     from ..earth import NMI
-    from ..scenario import ScenarioError
     from ..io.scenariofiles import load_scenario
+    from ..scenario import ScenarioError
     from ..simulation import config_from_scenario
     if args.rate is not None and not args.rate > 0:
         raise ScenarioError(f"--rate: the sample rate must be positive, got {args.rate} Hz")

@@ -14,7 +14,6 @@ from ..schemes import Cancellation, FusionTable, JointSchedule, Rotate, Scheme, 
 from .tables import ModelFileError, at, check_keys, read_toml, reference, string
 from .units import parse, parse_matrix, parse_vector
 
-
 # ---------------------------------------------------------------- IMU sets
 _GYRO_KEYS = {"bias": "rate", "arw": "arw", "scale": "ratio", "asymmetry": "ratio",
               "misalignment": "angle", "bias_instability": "rate", "correlation_time": "time",

@@ -64,11 +64,19 @@ when one kind comes with several patterns.
 Referenced files are resolved relative to the scenario file and loaded with
 :func:`rinscov.io.modelfiles.load_imu`, ``load_scheme`` and ``load_schedule``.
 """
+from ..errors import RinscovError
+from ..scenario import (
+    AIDING_KINDS,
+    Aiding,
+    FilterModel,
+    InitialErrors,
+    Measurement,
+    Scenario,
+    VehicleMotion,
+    VerticalChannel,
+)
 from .modelfiles import load_imu, load_schedule, load_scheme
 from .tables import ModelFileError, at, check_keys, read_toml, reference, string
-from ..scenario import (AIDING_KINDS, Aiding, FilterModel, InitialErrors, Measurement, Scenario, VehicleMotion,
-                        VerticalChannel)
-from ..errors import RinscovError
 from .units import parse, parse_vector
 
 _HEAD = ("name", "description", "imu", "imus", "scheme", "schedule", "policy", "latitude",

@@ -21,16 +21,16 @@ Source levels: ``term`` (``imu1.gyro_scale_z``, ``imu1.arw``,
 ``initial.attitude``) and ``type`` (``gyro_scale``, ``arw``,
 ``initial.attitude``: the IMUs merged).
 """
-from dataclasses import dataclass, field, replace
 import csv
 import io
 import json
 import math
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from .. import earth
-from .errormodel import ErrorModel, N_NAV
+from .errormodel import N_NAV, ErrorModel
 from .propagate import PropagationError, run
 
 QUANTITIES = (

@@ -55,14 +55,14 @@ the 3x6 matrix with ``M[i, m] = x_j`` for the m-th pair ``(i, j)`` of
 weighted by ``Selector.weights(t)[:, k]`` (the navigation uses the weighted
 sum of the IMUs' increments), its white noise by the weight squared.
 """
-from dataclasses import dataclass
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ..errors import RinscovError
 from .. import earth
+from ..errors import RinscovError
 from ..frames import skew
 from ..fusion import Selector
 from ..imu import OFF_DIAGONAL, PARAMETERS
@@ -232,7 +232,7 @@ class ErrorModel:
                 noises.append(NoiseSource(f"{tag}.arw", "nav", k, "gyro"))
             if np.any(imu.accel.white > 0):
                 noises.append(NoiseSource(f"{tag}.vrw", "nav", k, "accel"))
-            for sensor, label in (("gyro", "rrw"), ("accel", "arw_accel")):
+            for sensor, _label in (("gyro", "rrw"), ("accel", "arw_accel")):
                 se = getattr(imu, sensor)
                 if np.any(se.random_walk > 0):
                     st = tuple(range(lay[sensor].start, lay[sensor].start + 3))

@@ -40,19 +40,19 @@ measured error ``H x``); a KalmanFilter also runs the filter's own recursion
 in :func:`consider_joint`.  The suboptimal Joseph update (a gain given from
 outside) is :func:`joseph`, as filterpy computes its own gain.
 """
-from dataclasses import dataclass, field, replace
 import csv
 import io
 import math
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from filterpy.kalman import KalmanFilter
 
-from ..errors import RinscovError
 from .. import earth
-from .errormodel import ErrorModel, N_NAV, OUTPUTS
-from .propagate import UpdateEvent, propagate_scenario
+from ..errors import RinscovError
 from ..scenario import Aiding, FilterModel, Measurement
+from .errormodel import N_NAV, OUTPUTS, ErrorModel
+from .propagate import UpdateEvent, propagate_scenario
 
 MEASURED_ROWS = {"position": (0, 1), "zero_velocity": (3, 4, 5), "depth": (2,)}
 """Rows of :data:`rinscov.linear.errormodel.OUTPUTS` each measurement kind observes

@@ -34,13 +34,14 @@ harmonics ``n 2 pi / T`` drive a steady position oscillation of amplitude
 accelerometer inputs to ``dr_E, dr_N``); ``c_0``, the cycle mean, is what the
 scheme fails to cancel and grows without bound through the zero eigenvalues.
 """
-from dataclasses import dataclass
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
 from .. import earth
 from ..schemes import SchemeError
+
 
 class ModesError(SchemeError):
     """A modes request that cannot be honoured (a ValueError; the CLI prints
@@ -66,9 +67,9 @@ def static_F(lat, h=0.0, formulation="psi"):
         Error-state formulation passed to
         :class:`rinscov.linear.errormodel.ErrorModel` (default ``"psi"``).
     """
-    from .errormodel import ErrorModel
     from ..imu import ImuErrors
     from ..scenario import Scenario, VerticalChannel
+    from .errormodel import ErrorModel
     sc = Scenario(name="static", imus=(ImuErrors("none"),), latitude=float(lat), height=float(h),
                   duration=86400.0, vertical=VerticalChannel("fixed"))
     return np.array(ErrorModel(sc, formulation=formulation).F_nav(0.0), dtype=float)

@@ -32,13 +32,13 @@ Sensor constants are treated as random constants with the stated values as
 the deterministic columns propagate the stated values themselves through the
 same filter gains (the filter sees the exact difference of the two errors).
 """
-from dataclasses import dataclass, field, replace
 import math
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..errors import RinscovError
 from ..earth import ARCSEC
+from ..errors import RinscovError
 
 MEASURES = {"position": (0, 1), "position+velocity": (0, 1, 3, 4),
             "all": (0, 1, 3, 4, 6, 7, 8)}
@@ -89,9 +89,9 @@ class _Ins:
 
 
 def _build_ins(scheme, imu, latitude, interval, duration, scenario_kw):
+    from ..scenario import Scenario
     from .errormodel import ErrorModel
     from .propagate import Propagator
-    from ..scenario import Scenario
     sc = Scenario(name=f"single {scheme.name}", imus=(imu,), scheme=scheme, latitude=float(latitude),
                   duration=float(duration), **scenario_kw)
     model = ErrorModel(sc)
@@ -290,8 +290,8 @@ def output_fusion(schedule, imus, latitude=math.radians(45.0), times=(3600.0, 86
     unobs = _unobservable(Phis, H, np.sqrt(np.maximum(np.diag(P0), 0.0)), d)
     joint = {}
     if joint_policies:
-        from .propagate import propagate_scenario
         from ..scenario import Scenario
+        from .propagate import propagate_scenario
         for p in joint_policies:
             sc = Scenario(name=f"joint {schedule.name}", imus=tuple(imus), schedule=schedule, policy=p,
                           latitude=float(latitude), duration=duration, **kw)
@@ -335,7 +335,7 @@ def _unobservable(Phis, H, s0, d):
     Sc = np.diag(d)
     blocks = []
     M = np.eye(n)
-    for c in range(3):
+    for _c in range(3):
         for P in Phis:
             M = P @ M
             blocks.append(H @ M @ Sc)
@@ -433,8 +433,8 @@ def budget_comparison(schedule, imus, latitude=math.radians(45.0), at=259200.0, 
     -------
     BudgetComparison
     """
-    from .budget import budget_scenario
     from ..scenario import Scenario
+    from .budget import budget_scenario
     kw = dict(scenario_kw or {})
     res = output_fusion(schedule, imus, latitude, times=(at,), interval=interval, measure=measure,
                         sigma=sigma, joint_policies=(), scenario_kw=kw)

@@ -39,9 +39,9 @@ Measurement updates
 propagation stops, calls ``event.apply(t, x, P)`` and continues with the
 ``(x, P)`` it returns (a Kalman update, a reset).  Both paths honour them.
 """
-from dataclasses import dataclass, field
 import json
 import math
+from dataclasses import dataclass, field
 
 import numba
 import numpy as np
@@ -49,7 +49,7 @@ from numpy.polynomial.legendre import leggauss
 from scipy.linalg import expm
 
 from ..errors import RinscovError
-from .errormodel import ErrorModel, N_NAV, OUTPUTS
+from .errormodel import N_NAV, OUTPUTS, ErrorModel
 
 GRID_TOL = 1e-9          # s: grid points closer than this are merged
 BATCH = 2048             # sub-intervals per vectorised batch

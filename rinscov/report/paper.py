@@ -183,6 +183,7 @@ def _reproduction(scenarios):
 def _variant(sc, what):
     """A scenario with one unstated assumption changed."""
     from dataclasses import replace
+
     from ..linear.budget import with_asymmetry_convention
 
     def imus(fn):
@@ -197,7 +198,8 @@ def _variant(sc, what):
         return imus(lambda i: replace(i, gyro=replace(i.gyro, misalignment=-i.gyro.misalignment),
                                       accel=replace(i.accel, misalignment=-i.accel.misalignment)))
     if what == "asymmetry negative":
-        return imus(lambda i: replace(i, gyro=replace(i.gyro, asym=-i.gyro.asym), accel=replace(i.accel, asym=-i.accel.asym)))
+        return imus(lambda i: replace(i, gyro=replace(i.gyro, asym=-i.gyro.asym),
+                                      accel=replace(i.accel, asym=-i.accel.asym)))
     if what == "accelerometer noise x10":
         # the paper's "3 ug" has no time unit; the files read ug/sqrt(Hz): ten times that bounds the readings
         return imus(lambda i: replace(i, accel=replace(i.accel, white=i.accel.white * 10.0)))
@@ -611,7 +613,8 @@ def render(res, directory, title="rinscov: joint rotation modulation of two RINS
         Section("Headline", [
             "The paper claims that the joint scheme improves the 72 h position error from 2.3 n mile (single "
             "RINS) to 0.7 n mile. The table gives rinscov's numbers for the paper's settings; the reproduction "
-            "section shows how they depend on what the paper leaves unstated.", _headline(res), figs["fig12_position"]]),
+            "section shows how they depend on what the paper leaves unstated.", _headline(res),
+            figs["fig12_position"]]),
         Section("Rotation schemes and the fusion timeline", [figs["fig1_four_position"], figs["fig2_six_position"],
                                                               figs["fig6_joint_paper"], figs["fig6_joint_hold"]]),
         Section("Modulation integrals (paper eqs. 12-22)", [T["equations"], T["numeric"], T["quadrature"]]),
@@ -646,7 +649,8 @@ def render(res, directory, title="rinscov: joint rotation modulation of two RINS
             "Fusion design: non-negative weights over the stopped IMUs, summing to one, that keep each IMU's "
             "horizontal biases modulated to zero and minimise the white-noise variance of the fused data.",
             Pre(B["fusion"]),
-            Table("policies", "Fusion policies in the linear model and the truth simulator (joint scenario, 72 h, n mile)",
+            Table("policies",
+                  "Fusion policies in the linear model and the truth simulator (joint scenario, 72 h, n mile)",
                   ["policy", "linear deterministic", "truth deterministic (10 Hz)", "linear 1-sigma"],
                   B["policies"]),
             "Output-level fusion of two independently navigating RINS (the paper's refs. 14-17) against "

@@ -50,7 +50,9 @@ import math
 import numpy as np
 from numba import njit
 
-from ..earth import A as A_WGS, E2, F as F_WGS, GAMMA_E, K_SOMIGLIANA, M_RATIO, OMEGA_IE
+from ..earth import E2, GAMMA_E, K_SOMIGLIANA, M_RATIO, OMEGA_IE
+from ..earth import A as A_WGS
+from ..earth import F as F_WGS
 
 _JIT = dict(cache=True, nogil=True, _nrt=False)
 _JIT_ALLOC = dict(cache=True, nogil=True)

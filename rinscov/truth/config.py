@@ -23,8 +23,8 @@ sits at the centre of rotation (no lever arm), so the specific force in n
 is that of the nominal path, ``f_n = (2 omega_ie_n + omega_en_n) x v_n - g_n``.
 These are the same formulas as the linear model's vehicle motion.
 """
-from dataclasses import dataclass, field, fields, is_dataclass
 import math
+from dataclasses import dataclass, field, fields, is_dataclass
 
 import numpy as np
 

@@ -17,8 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import TruthConfigError
 from ..earth import ARCSEC
+from .config import TruthConfigError
 from .results import TruthResult
 from .simulate import simulate
 

@@ -20,8 +20,8 @@ needs, come from the quadratic through the two end values and the integral,
 split at its roots (exact for a quadratic integrand; the error otherwise is
 of order ``dt^4`` times the third derivative, far below 1e-18 rad here).
 """
-from dataclasses import dataclass
 import math
+from dataclasses import dataclass
 
 import numpy as np
 

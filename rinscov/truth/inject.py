@@ -36,8 +36,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .config import TruthConfigError
 from ..imu import ImuErrors, SensorErrors
+from .config import TruthConfigError
 
 
 @dataclass

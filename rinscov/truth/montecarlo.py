@@ -18,10 +18,10 @@ cluster (``scheduler``: an address such as ``"tcp://host:8786"``, or a
 ``distributed.Client`` / cluster object).  ``progress(done, total)`` is
 called after every finished run.
 """
-from concurrent.futures import ProcessPoolExecutor, as_completed
 import multiprocessing
 import os
 import time as _time
+from concurrent.futures import ProcessPoolExecutor, as_completed
 
 import numpy as np
 
@@ -106,7 +106,8 @@ def monte_carlo(config, n_runs, workers=None, scheduler=None, progress=None, see
 
 
 def _run_dask(tasks, scheduler, collect):
-    from distributed import Client, as_completed as dask_completed
+    from distributed import Client
+    from distributed import as_completed as dask_completed
     if isinstance(scheduler, Client):
         client, own = scheduler, False
     elif isinstance(scheduler, str):

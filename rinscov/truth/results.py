@@ -9,18 +9,17 @@ engine; xarray reads both) or ``.mat`` (:func:`scipy.io.savemat`).
 Metadata (the configuration, seeds, versions) travel as a JSON string
 attribute ``metadata_json``.
 """
-from dataclasses import dataclass, field
 import datetime
 import json
 import os
 import platform
-import tempfile
+from dataclasses import dataclass, field
 from importlib import metadata as _ilm
 
 import numpy as np
 
-from ..errors import RinscovError
 from ..atomic import atomic_write
+from ..errors import RinscovError
 from .config import to_jsonable
 
 AXES = ("E", "N", "U")
@@ -55,7 +54,7 @@ def run_metadata(config, seed_sequence, **extra):
           "seed_entropy": str(seed_sequence.entropy),
           "seed_spawn_key": list(int(k) for k in seed_sequence.spawn_key),
           "versions": versions(),
-          "created_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}
+          "created_utc": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")}
     md.update({k: to_jsonable(v) for k, v in extra.items()})
     return md
 

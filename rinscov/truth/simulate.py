@@ -11,8 +11,17 @@ import numpy as np
 
 from . import _kernels as K
 from .config import ALGORITHMS, TruthConfigError
-from .imugen import (gauss_legendre, init_mount_state, mount_arrays, mount_C_bp, prior_increments,
-                     rate_jump_at, subdivisions, timelines_of, vehicle_arrays)
+from .imugen import (
+    gauss_legendre,
+    init_mount_state,
+    mount_arrays,
+    mount_C_bp,
+    prior_increments,
+    rate_jump_at,
+    subdivisions,
+    timelines_of,
+    vehicle_arrays,
+)
 from .inject import NoiseStreams, error_arrays, root_seed
 from .results import TruthResult, run_metadata
 from .strapdown import initial_state
