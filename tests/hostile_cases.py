@@ -202,6 +202,7 @@ def check_refused(o, path=None, key=None, option=None, want=(EXPECTED,), max_sec
     assert o.exc is None, what
     assert "Traceback" not in o.out + o.err, what
     assert o.code == 2, what
+    assert "invalid choice: 'validate'" not in o.err, what
     lines = o.error_lines()
     assert len(lines) == 1, f"expected one line on stderr, got {len(lines)}: {_one_line(o.err)}"
     line = lines[0]
