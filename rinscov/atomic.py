@@ -37,8 +37,14 @@ def check_writable(path: str | os.PathLike) -> str:
         raise OutputError(f"cannot write: the folder {d} does not exist", file=path)
     if os.path.isdir(path):
         raise OutputError("cannot write: is a folder", file=path)
-    if not os.access(d, os.W_OK | os.X_OK) or (os.path.exists(path) and not os.access(path, os.W_OK)):
+    if os.path.exists(path) and not os.access(path, os.W_OK):
         raise OutputError("cannot write: permission denied", file=path)
+    try:    # the only sure test of a folder (read-only mounts, sysfs, ACLs) is to create a file in it
+        fd, probe = tempfile.mkstemp(dir=d, prefix="." + os.path.basename(path) + ".", suffix=".probe")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise OutputError(f"cannot write in {d} ({exc.strerror or exc})", file=path) from None
     return path
 
 

@@ -26,6 +26,21 @@ from .schemes import FusionTable, JointSchedule, SchemeError
 from .timeline import Timeline
 
 TILE_TOL = 1e-9
+RULES = ("hold", "latest")
+"""Fusion rules computed from the schedule itself (no table needed)."""
+
+
+def policy_names(schedule: JointSchedule) -> tuple[str, ...]:
+    """The policy names a schedule accepts: the :data:`RULES` and its tables'
+    names (``paper`` where the file gives that table).
+
+    Parameters
+    ----------
+    schedule : JointSchedule
+        The joint schedule.
+    """
+    return tuple(t.name for t in schedule.tables) + tuple(r for r in RULES if r not in
+                                                           {t.name for t in schedule.tables})
 
 
 @dataclass(frozen=True)

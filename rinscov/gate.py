@@ -17,8 +17,8 @@ import numpy as np
 from . import modulation
 from .earth import DEG, DEG_PER_H
 from .errors import RinscovError
-from .fusion import Selector
-from .io import ModelFileError, kind_of, load
+from .fusion import Selector, policy_names
+from .io import ModelFileError, kind_of, kind_of_data, load, read_toml
 from .io.modelfiles import load_imu
 from .schemes import JointSchedule, Scheme
 
@@ -209,7 +209,7 @@ def _vec(v):
     return "[" + ", ".join(f"{x: .4e}" for x in v) + "]"
 
 
-def integrals_report(path, lat_deg=45.0, symbolic=False, as_json=False, policy="paper", imu_file=None,
+def integrals_report(path, lat_deg=45.0, symbolic=False, as_json=False, policy=None, imu_file=None,
                      mode="all"):
     """Text or JSON of the per-term cycle integrals of a scheme or schedule.
 
@@ -224,8 +224,9 @@ def integrals_report(path, lat_deg=45.0, symbolic=False, as_json=False, policy="
         numbers.
     as_json : bool
         Return JSON records instead of a text table (numeric report only).
-    policy : str
-        Fusion policy for a schedule, as in :class:`rinscov.fusion.Selector`.
+    policy : str or None
+        Fusion policy for a schedule, as in :class:`rinscov.fusion.Selector`
+        (None: ``paper``); a single scheme takes none.
     imu_file : str or None
         An ``[imu]`` file; when given, each integral is also multiplied by that
         IMU's error value.
@@ -235,10 +236,23 @@ def integrals_report(path, lat_deg=45.0, symbolic=False, as_json=False, policy="
     obj = load(path)
     lat = lat_deg * DEG
     modes = modulation.MODES if mode == "all" else (mode,)
-    imu = load_imu(imu_file) if imu_file else None
+    imu = None
+    if imu_file:
+        data = read_toml(imu_file)
+        if kind_of_data(data, imu_file) != "imu":
+            raise RinscovError(f"expected an [imu] file, {imu_file} is a [{kind_of_data(data, imu_file)}] file",
+                               key="--imu")
+        imu = load_imu(imu_file, data)
     if isinstance(obj, Scheme):
+        if policy is not None:
+            raise RinscovError(f"a fusion policy applies only to a joint schedule; {path} is a single scheme",
+                               key="--policy")
         subjects = [(obj.name, obj, None, None)]
     elif isinstance(obj, JointSchedule):
+        policy = "paper" if policy is None else policy
+        if policy not in policy_names(obj):
+            raise RinscovError(f"unknown fusion policy {policy!r}; {path} accepts "
+                               f"{', '.join(policy_names(obj))}", key="--policy")
         sel = Selector(obj, policy)
         subjects = [(f"{obj.name} / IMU {k + 1} / policy {policy}", obj.schemes[k], sel, k)
                     for k in range(sel.n_imu)]

@@ -44,6 +44,17 @@ Optional Kalman-filter aiding for :mod:`rinscov.linear.kalman`: periodic
 depth) and the :class:`FilterModel` the filter assumes (by default the true
 model; otherwise a consider analysis gives the true covariance of the
 mismatched filter).  The free-inertial analyses ignore it.
+
+Physical bounds (:data:`BOUNDS`)
+--------------------------------
+Every quantity is checked when the dataclass is built, so every command
+refuses the same values: the height lies between the deepest ocean and the
+stratosphere, ``|latitude| <= 89 deg`` (the ENU frame is singular at the
+poles), ``|pitch| + |pitch_amplitude| < 85 deg`` (the Euler angles of the
+motion are singular at 90 deg; both models keep a margin),
+``|roll| + |roll_amplitude| < 90 deg``, speed below that of sound in air, and
+periods, steps and durations positive.  Each error names the field
+(``key``), which the file loader turns into the key of the file.
 """
 import math
 from dataclasses import dataclass, field
@@ -53,8 +64,22 @@ import numpy as np
 from .checks import vector3
 from .errors import RinscovError
 from .frames import dcm_from_euler_enu
+from .fusion import policy_names
 from .imu import ImuErrors
 from .schemes import FusionTable, JointSchedule, Scheme
+
+BOUNDS = {
+    "height": (-11_000.0, 30_000.0, "m", "from the deepest ocean to the stratosphere"),
+    "longitude": (-2 * math.pi, 2 * math.pi, "rad", "one turn either way"),
+    "speed": (0.0, 340.0, "m/s", "a ship, a submarine or a subsonic vehicle"),
+}
+"""Bounds of scenario quantities: ``key: (low, high, unit, reason)``, SI."""
+MAX_PITCH = math.radians(85.0)
+"""``|pitch| + |pitch_amplitude|`` must stay below this, rad."""
+MAX_ROLL = math.radians(90.0)
+"""``|roll| + |roll_amplitude|`` must stay below this, rad (beyond: upside down)."""
+MAX_LATITUDE = math.radians(89.0)
+"""``|latitude|`` must not exceed this, rad."""
 
 VERTICAL_MODES = ("fixed", "free", "damped")
 
@@ -94,15 +119,25 @@ class VehicleMotion:
         for k in ("speed", "heading", "pitch", "roll", "yaw_amplitude", "pitch_amplitude", "roll_amplitude",
                   "yaw_period", "pitch_period", "roll_period", "yaw_phase", "pitch_phase", "roll_phase"):
             v = getattr(self, k)
-            if not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ScenarioError(f"vehicle {k} must be a finite number, got {v!r}")
-        if self.speed < 0:
-            raise ScenarioError(f"vehicle speed must not be negative, got {self.speed}")
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ScenarioError(f"vehicle {k} must be a finite number, got {v!r}", key=k)
+        lo, hi, unit, why = BOUNDS["speed"]
+        if not lo <= self.speed <= hi:
+            raise ScenarioError(f"vehicle speed must lie in [{lo:g}, {hi:g}] {unit} ({why}), "
+                                f"got {self.speed:g} {unit}", key="speed")
         for k in ("yaw_period", "pitch_period", "roll_period"):
             if not getattr(self, k) > 0:
-                raise ScenarioError(f"vehicle {k} must be positive, got {getattr(self, k)}")
-        if abs(self.pitch_amplitude) >= math.pi / 2:
-            raise ScenarioError("pitch amplitude must stay below 90 deg")
+                raise ScenarioError(f"vehicle {k} must be positive, got {getattr(self, k):g} s", key=k)
+        if abs(self.pitch) + abs(self.pitch_amplitude) >= MAX_PITCH:
+            raise ScenarioError(f"|pitch| + |pitch_amplitude| must stay below {math.degrees(MAX_PITCH):g} deg "
+                                f"(Euler singularity at 90 deg), got {math.degrees(abs(self.pitch)):g} + "
+                                f"{math.degrees(abs(self.pitch_amplitude)):g} deg",
+                                key="pitch" if abs(self.pitch) >= abs(self.pitch_amplitude) else "pitch_amplitude")
+        if abs(self.roll) + abs(self.roll_amplitude) >= MAX_ROLL:
+            raise ScenarioError(f"|roll| + |roll_amplitude| must stay below {math.degrees(MAX_ROLL):g} deg "
+                                f"(beyond, the vehicle is upside down), got {math.degrees(abs(self.roll)):g} + "
+                                f"{math.degrees(abs(self.roll_amplitude)):g} deg",
+                                key="roll" if abs(self.roll) >= abs(self.roll_amplitude) else "roll_amplitude")
 
     @property
     def static(self):
@@ -170,9 +205,12 @@ class VerticalChannel:
 
     def __post_init__(self):
         if self.mode not in VERTICAL_MODES:
-            raise ScenarioError(f"vertical channel mode must be one of {VERTICAL_MODES}, got {self.mode!r}")
-        if not self.time_constant > 0 or not self.damping > 0:
-            raise ScenarioError("vertical loop time constant and damping must be positive")
+            raise ScenarioError(f"vertical channel mode must be one of {', '.join(VERTICAL_MODES)}, "
+                                f"got {self.mode!r}", key="mode")
+        for k in ("time_constant", "damping"):
+            v = getattr(self, k)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not v > 0:
+                raise ScenarioError(f"vertical loop {k} must be a positive number, got {v!r}", key=k)
 
     def gains(self, g, R):
         """``(k1, k2)`` of the damped loop, 1/s and 1/s^2."""
@@ -250,17 +288,19 @@ class Measurement:
             if v is None and k in ("start", "end", "filter_sigma"):
                 continue
             if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v):
-                raise ScenarioError(f"aiding {self.kind} {k} must be a finite number, got {v!r}")
+                raise ScenarioError(f"aiding {self.kind} {k} must be a finite number, got {v!r}", key=k)
         if not self.sigma > 0 or (self.filter_sigma is not None and not self.filter_sigma > 0):
-            raise ScenarioError(f"aiding {self.kind}: sigma and filter_sigma must be positive")
+            raise ScenarioError(f"aiding {self.kind}: sigma and filter_sigma must be positive",
+                                key="sigma" if not self.sigma > 0 else "filter_sigma")
         if not self.interval > 0:
-            raise ScenarioError(f"aiding {self.kind}: interval must be positive, got {self.interval}")
+            raise ScenarioError(f"aiding {self.kind}: interval must be positive, got {self.interval:g} s",
+                                key="interval")
         if self.start is not None and not self.start > 0:
             raise ScenarioError(f"aiding {self.kind}: start must be positive (an update at t = 0 "
-                                f"is the initial covariance), got {self.start}")
+                                f"is the initial covariance), got {self.start:g} s", key="start")
         if self.end is not None and self.end < self.first:
-            raise ScenarioError(f"aiding {self.kind}: end {self.end} s comes before the first update "
-                                f"at {self.first} s")
+            raise ScenarioError(f"aiding {self.kind}: end {self.end:g} s comes before the first update "
+                                f"at {self.first:g} s", key="end")
 
     @property
     def first(self):
@@ -314,13 +354,13 @@ class FilterModel:
             object.__setattr__(self, "imus", imus)
         v = self.sigma_scale
         if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v) or not v >= 0:
-            raise ScenarioError(f"filter sigma_scale must be a finite number >= 0, got {v!r}")
+            raise ScenarioError(f"filter sigma_scale must be a finite number >= 0, got {v!r}", key="sigma_scale")
         ign = (self.ignores,) if isinstance(self.ignores, str) else tuple(self.ignores)
         for name in ign:
             base = name.split("_", 1)[1] if name.startswith(("gyro_", "accel_")) else name
             if base not in FILTER_IGNORABLE:
-                raise ScenarioError(f"filter ignores {name!r}: expected one of {FILTER_IGNORABLE}, "
-                                    "optionally prefixed gyro_ or accel_")
+                raise ScenarioError(f"filter ignores {name!r}: expected one of {', '.join(FILTER_IGNORABLE)}, "
+                                    "optionally prefixed gyro_ or accel_", key="ignores")
         object.__setattr__(self, "ignores", ign)
         if self.initial is not None and not isinstance(self.initial, InitialErrors):
             raise ScenarioError("filter initial must be an InitialErrors")
@@ -423,30 +463,51 @@ class Scenario:
                 raise ScenarioError(f"scenario {self.name!r}: schedule must be a JointSchedule")
             if len(imus) != len(self.schedule.schemes):
                 raise ScenarioError(f"scenario {self.name!r}: the schedule has {len(self.schedule.schemes)} "
-                                    f"members but {len(imus)} IMU sets are given")
+                                    f"members but {len(imus)} IMU sets are given; expected one per member", key="imus")
         elif len(imus) != 1:
             raise ScenarioError(f"scenario {self.name!r}: a single scheme (or strapdown) takes one IMU, "
-                                f"got {len(imus)}")
+                                f"got {len(imus)}", key="imus")
         if self.scheme is not None and not isinstance(self.scheme, Scheme):
             raise ScenarioError(f"scenario {self.name!r}: scheme must be a Scheme")
         if not isinstance(self.policy, (str, FusionTable)) and not hasattr(self.policy, "pieces"):
-            raise ScenarioError(f"scenario {self.name!r}: policy must be a name, a FusionTable or a WeightedPolicy")
+            raise ScenarioError(f"scenario {self.name!r}: policy must be a name, a FusionTable or a WeightedPolicy",
+                                key="policy")
+        if self.schedule is not None and isinstance(self.policy, str):
+            names = policy_names(self.schedule)
+            if self.policy not in names:
+                raise ScenarioError(f"unknown fusion policy {self.policy!r}; the schedule "
+                                    f"{self.schedule.name!r} accepts {', '.join(names)}", key="policy")
         for k in ("latitude", "longitude", "height", "duration", "step"):
             v = getattr(self, k)
-            if not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ScenarioError(f"scenario {self.name!r}: {k} must be a finite number, got {v!r}")
-        if abs(self.latitude) > math.radians(89.0):
-            raise ScenarioError(f"scenario {self.name!r}: |latitude| must stay below 89 deg "
-                                "(the ENU frame is singular at the poles)")
-        if not self.duration > 0 or not self.step > 0:
-            raise ScenarioError(f"scenario {self.name!r}: duration and step must be positive")
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ScenarioError(f"scenario {self.name!r}: {k} must be a finite number, got {v!r}", key=k)
+        if abs(self.latitude) > MAX_LATITUDE:
+            raise ScenarioError(f"scenario {self.name!r}: |latitude| must not exceed "
+                                f"{math.degrees(MAX_LATITUDE):g} deg (the ENU frame is singular at the poles), "
+                                f"got {math.degrees(self.latitude):g} deg", key="latitude")
+        for k in ("height", "longitude"):
+            lo, hi, unit, why = BOUNDS[k]
+            v = getattr(self, k)
+            if not lo <= v <= hi:
+                shown = (lambda x: f"{math.degrees(x):g} deg") if unit == "rad" else (lambda x: f"{x:g} {unit}")
+                raise ScenarioError(f"scenario {self.name!r}: {k} must lie in [{shown(lo)}, {shown(hi)}] ({why}), "
+                                    f"got {shown(v)}", key=k)
+        for k in ("duration", "step"):
+            if not getattr(self, k) > 0:
+                raise ScenarioError(f"scenario {self.name!r}: {k} must be positive, got {getattr(self, k):g} s",
+                                    key=k)
         if self.step > self.duration:
-            raise ScenarioError(f"scenario {self.name!r}: step {self.step} s exceeds the duration")
-        if self.output_step is not None and not self.output_step > 0:
-            raise ScenarioError(f"scenario {self.name!r}: output_step must be positive")
+            raise ScenarioError(f"scenario {self.name!r}: step {self.step:g} s exceeds the duration "
+                                f"{self.duration:g} s", key="step")
+        if self.output_step is not None:
+            v = self.output_step
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not v > 0:
+                raise ScenarioError(f"scenario {self.name!r}: output_step must be a positive number of "
+                                    f"seconds, got {v!r}", key="output_step")
         bt = tuple(float(t) for t in self.budget_times)
-        if not bt or any(not (0 < t) for t in bt):
-            raise ScenarioError(f"scenario {self.name!r}: budget times must be positive")
+        if not bt or any(not (0 < t < math.inf) for t in bt):
+            raise ScenarioError(f"scenario {self.name!r}: budget times must be positive and finite",
+                                key="budget_times")
         object.__setattr__(self, "budget_times", bt)
         for k in ("vehicle", "vertical", "initial"):
             typ = {"vehicle": VehicleMotion, "vertical": VerticalChannel, "initial": InitialErrors}[k]

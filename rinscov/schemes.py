@@ -52,19 +52,19 @@ class Rotate:
 
     def __post_init__(self):
         if self.frame not in (None, "p", "b"):
-            raise SchemeError(f"rotation frame must be 'p', 'b' or unset, got {self.frame!r}")
+            raise SchemeError(f"rotation frame must be 'p', 'b' or unset, got {self.frame!r}", key="frame")
         if self.axis not in AXIS_NAMES:
-            raise SchemeError(f"rotation axis must be one of x, y, z, got {self.axis!r}")
+            raise SchemeError(f"rotation axis must be one of x, y, z, got {self.axis!r}", key="rotate")
         for name in ("angle", "rate", "accel"):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or math.isnan(v):
-                raise SchemeError(f"rotation {name} must be a number, got {v!r}")
+                raise SchemeError(f"rotation {name} must be a number, got {v!r}", key=name)
         if self.angle == 0.0 or not math.isfinite(self.angle):
-            raise SchemeError(f"rotation angle must be finite and non-zero, got {self.angle!r}")
+            raise SchemeError(f"rotation angle must be finite and non-zero, got {self.angle!r}", key="angle")
         if not (self.rate > 0.0 and math.isfinite(self.rate)):
-            raise SchemeError(f"rotation rate must be positive and finite, got {self.rate!r}")
+            raise SchemeError(f"rotation rate must be positive and finite, got {self.rate!r}", key="rate")
         if not self.accel > 0.0:
-            raise SchemeError(f"angular acceleration must be positive, got {self.accel!r}")
+            raise SchemeError(f"angular acceleration must be positive, got {self.accel!r}", key="accel")
 
     @property
     def profile(self):
@@ -287,11 +287,14 @@ def from_psins_rows(rows, name="psins", axes_frame="p", **kw):
     **kw
         Further :class:`Scheme` fields (``closed``, ``cancels``, ``description``).
     """
+    if not isinstance(rows, (list, tuple)) or not rows:
+        raise SchemeError(f"psins_rows: expected a list of [axis, angle_deg, rotation_s, dwell_s] rows, "
+                          f"got {rows!r:.40}")
     segs = []
     for i, row in enumerate(rows):
-        if len(row) != 4:
-            raise SchemeError(f"PSINS row {i + 1}: expected 4 columns (axis, angle, "
-                              f"rotation time, dwell), got {len(row)}")
+        if not isinstance(row, (list, tuple)) or len(row) != 4:
+            raise SchemeError(f"PSINS row {i + 1}: expected 4 columns [axis, angle_deg, rotation_s, dwell_s], "
+                              f"got {row!r:.60}")
         axis, ang, t_rot, dwell = row
         sign = 1.0
         if isinstance(axis, str):
@@ -299,10 +302,14 @@ def from_psins_rows(rows, name="psins", axes_frame="p", **kw):
             if axis.startswith("-"):
                 sign, axis = -1.0, axis[1:]
         else:
-            if axis not in (1, 2, 3, -1, -2, -3):
+            if isinstance(axis, bool) or axis not in (1, 2, 3, -1, -2, -3):
                 raise SchemeError(f"PSINS row {i + 1}: axis must be 1, 2 or 3 (or x, y, z), got {axis!r}")
             sign = math.copysign(1.0, axis)
             axis = AXIS_NAMES[abs(int(axis)) - 1]
+        for col, v in (("angle_deg", ang), ("rotation_s", t_rot), ("dwell_s", dwell)):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise SchemeError(f"PSINS row {i + 1}: {col} must be a finite plain number (the row format "
+                                  f"has fixed units), got {v!r:.40}")
         ang, t_rot, dwell = float(ang), float(t_rot), float(dwell)
         if ang != 0.0:
             if not t_rot > 0.0:

@@ -18,11 +18,25 @@ import stat
 import tomllib
 
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from conftest import MODELS, model
-from hostile_cases import (DELETE, EXPECTED, FileCase, check_ok_or_refused, check_refused, describe, edits,
-                           load_model, model_path, run_main, run_sub, setk, toml_dumps)
+from hostile_cases import (
+    DELETE,
+    EXPECTED,
+    FileCase,
+    check_ok_or_refused,
+    check_refused,
+    describe,
+    edits,
+    load_model,
+    model_path,
+    run_main,
+    run_sub,
+    setk,
+    toml_dumps,
+)
 
 P = "scenarios/paper_joint.toml"
 S = "scenarios/sailing_6pos_imu1.toml"
@@ -153,7 +167,8 @@ QUANTITIES = [
     _duration("72 h h h (", id="garbage"),
     FileCase("arw-as-rate", I1, setk("gyro.arw", "0.0005 deg/h"), key="gyro.arw",
              want=(r"sqrt|\*\*\s*0\.5|1/2", EXPECTED)),
-    FileCase("rate-as-arw", I1, setk("gyro.bias", "0.001 deg/sqrt(h)"), key="gyro.bias", want=(r"deg/h|rate", EXPECTED)),
+    FileCase("rate-as-arw", I1, setk("gyro.bias", "0.001 deg/sqrt(h)"), key="gyro.bias",
+             want=(r"deg/h|rate", EXPECTED)),
     FileCase("arcsec-as-ppm", I1, setk("gyro.scale", "2 arcsec"), key="gyro.scale",
              want=(r"ppm|ratio|dimensionless", EXPECTED)),
     FileCase("ppm-as-angle", I1, setk("gyro.misalignment", "3 ppm"), key="gyro.misalignment"),
@@ -401,8 +416,8 @@ OPTIONS += [
     ("simulate-rate-inf", [*SIM, "--rate", "inf"], "--rate", (EXPECTED,), False),
     ("simulate-rate-0", [*SIM, "--rate", "0"], "--rate", (EXPECTED,), False),
     ("simulate-rate-nan", [*SIM, "--rate", "nan"], "--rate", (EXPECTED,), False),
-    ("simulate-rate-1e9", [*SIM, "--rate", "1e9"], None, (r"--rate|\bestimate.*--allow-large|--allow-large.*\bestimate",),
-     True),
+    ("simulate-rate-1e9", [*SIM, "--rate", "1e9"], None,
+     (r"--rate|\bestimate.*--allow-large|--allow-large.*\bestimate",), True),
     ("simulate-duration-10s", [*SIM, "--duration", "10s"], "--duration",
      (r"shorter than the output (interval|step)",), False),
     ("simulate-duration-minus-1h", [*SIM, "--duration", "-1h"], "--duration", (EXPECTED,), False),

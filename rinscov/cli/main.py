@@ -2,6 +2,7 @@
 layers below (analyses, reports).  Bad input ends in one clear message and
 exit status 2, never a traceback."""
 import argparse
+import math
 import os
 import re
 import signal
@@ -12,6 +13,83 @@ from .. import __version__
 from ..errors import RinscovError
 
 EXIT_OK, EXIT_FAIL, EXIT_BAD_INPUT = 0, 1, 2
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with rinscov's one-line error (exit 2, no usage dump)."""
+
+    def error(self, message):
+        self.exit(EXIT_BAD_INPUT, f"rinscov: error: {self.prog}: {message} (see '{self.prog} --help')\n")
+
+
+def _number(text, option, lo=-math.inf, hi=math.inf, integer=False, unit=""):
+    """A finite number within ``[lo, hi]`` from an option's text."""
+    try:
+        v = int(text) if integer else float(text)
+    except ValueError:
+        kind = "an integer" if integer else "a number"
+        raise argparse.ArgumentTypeError(f"expected {kind}, got {text!r}") from None
+    if not math.isfinite(v) or not lo <= v <= hi:
+        u = f" {unit}" if unit else ""
+        raise argparse.ArgumentTypeError(f"expected a finite value in [{lo:g}, {hi:g}]{u}, got {text}{u}")
+    return v
+
+
+def _latitude(text):
+    return _number(text, "--lat", -90.0, 90.0, unit="deg")
+
+
+def _positive_int(text):
+    return _number(text, "", 1, math.inf, integer=True)
+
+
+def _rate(text):
+    v = _number(text, "--rate", 0.0, math.inf, unit="Hz")
+    if not v > 0:
+        raise argparse.ArgumentTypeError(f"the sample rate must be positive, got {text} Hz")
+    return v
+
+
+def _seed(text):
+    return _number(text, "--seed", 0, 2**63 - 1, integer=True)
+
+
+def _positive_seconds(text):
+    v = _number(text, "", 0.0, math.inf, unit="s")
+    if not v > 0:
+        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text}")
+    return v
+
+
+def _scheduler(text):
+    if not re.fullmatch(r"(tcp|tls|ucx|ws|wss|inproc)://[^\s/]+(:[0-9]+)?/?|[A-Za-z0-9.\-]+:[0-9]+", text):
+        raise argparse.ArgumentTypeError(f"expected a Dask scheduler address such as tcp://host:8786, got {text!r}")
+    return text
+
+
+def _writable(path, option):
+    """Check an output path before any work starts."""
+    from ..atomic import check_writable
+    if path:
+        try:
+            check_writable(path)
+        except RinscovError as exc:
+            raise RinscovError(exc.message, file=path, key=option) from None
+    return path
+
+
+def _scenario(args, work=None, **work_kw):
+    """Load ``args.scenario`` and refuse it when the command's work estimate
+    (:mod:`rinscov.worksize`) is too large."""
+    from .. import worksize
+    from ..io.scenariofiles import load_scenario
+    sc = load_scenario(args.scenario)
+    estimate = (work or worksize.linear_work)(sc, **work_kw)
+    try:
+        worksize.check(estimate, allow_large=args.allow_large)
+    except RinscovError as exc:
+        raise RinscovError(exc.message, file=args.scenario) from None
+    return sc
 
 
 def _progress(desc, disable=False):
@@ -66,6 +144,7 @@ def cmd_check(args):
     fails, 2 on a file error.
     """
     from .. import gate
+    _writable(args.junit, "--junit")
     report = gate.check_files(args.files, lat_deg=args.lat)
     if args.junit:
         from ..atomic import write_atomic
@@ -82,17 +161,17 @@ def cmd_propagate(args):
     optionally write CSV or JSON; ``args`` are the parsed arguments; returns
     the exit status.
     """
-    from ..io.scenariofiles import load_scenario
+    from ..atomic import write_atomic
     from ..linear.propagate import propagate_scenario
-    sc = load_scenario(args.scenario)
-    res = propagate_scenario(sc, times=_times(args.times) if args.times else None,
-                             covariance=not args.no_covariance,
+    _writable(args.csv, "--csv")
+    _writable(args.json, "--json")
+    times = _times(args.times) if args.times else None
+    sc = _scenario(args, n_outputs=None if times is None else len(times), covariance=not args.no_covariance)
+    res = propagate_scenario(sc, times=times, covariance=not args.no_covariance,
                              progress=_progress("propagate", args.quiet))
     if args.csv:
-        from ..atomic import write_atomic
         write_atomic(args.csv, res.to_csv())
     if args.json:
-        from ..atomic import write_atomic
         write_atomic(args.json, res.to_json())
     print(_propagation_summary(res))
     return EXIT_OK
@@ -122,10 +201,10 @@ def cmd_budget(args):
     (:func:`rinscov.linear.budget.budget_scenario`) as text, Markdown, CSV or JSON;
     ``args`` are the parsed arguments; returns the exit status.
     """
-    from ..io.scenariofiles import load_scenario
     from ..linear.budget import budget_scenario
-    sc = load_scenario(args.scenario)
+    _writable(args.output, "--output")
     kw = {"times": tuple(_times(args.times))} if args.times else {}
+    sc = _scenario(args)
     res = budget_scenario(sc, **kw)
     fmt = {"text": res.to_text, "markdown": res.to_markdown, "csv": res.to_csv, "json": res.to_json}[args.format]
     out = fmt()
@@ -142,25 +221,39 @@ def cmd_kalman(args):
     fix-interval table (:func:`rinscov.linear.kalman.fix_interval_table`); ``args``
     are the parsed arguments; returns the exit status.
     """
-    from ..io.scenariofiles import load_scenario
+    from .. import worksize
     from ..io.units import parse
     from ..linear import kalman
-    sc = load_scenario(args.scenario)
+    _writable(args.csv, "--csv")
     times = tuple(_times(args.times)) if args.times else None
+    if not args.fix_table:
+        for opt in ("sigma", "intervals"):
+            if getattr(args, opt) is not None:
+                raise RinscovError("applies to --fix-table only", key=f"--{opt}")
+    sc = _scenario(args, worksize.kalman_work)
     if args.fix_table:
         intervals = None
         if args.intervals:
             intervals = tuple(None if x.strip().lower() == "none" else _times(x, "--intervals")[0]
                               for x in args.intervals.split(","))
         kw = {"intervals": intervals} if intervals else {}
+        shortest = min((x for x in intervals or () if x is not None), default=None)
+        if shortest is not None:
+            updates = sc.duration / shortest
+            if updates > worksize.LIMITS["updates"] and not args.allow_large:
+                raise RinscovError(f"the size estimate is {updates:.3g} position fixes over {sc.duration:g} s "
+                                   f"(limit {worksize.LIMITS['updates']:.3g}); give longer intervals, or pass "
+                                   "--allow-large to run it anyway", key="--intervals")
         sigma = parse(args.sigma, "length", "--sigma") if args.sigma else 10.0
+        if not sigma > 0:
+            raise RinscovError(f"the fix sigma must be positive, got {args.sigma!r}", key="--sigma")
         fm = sc.aiding.filter if sc.aiding is not None else None
         res = kalman.fix_interval_table(sc, sigma=sigma, filter_model=fm, **kw)
         print(res.to_markdown() if args.markdown else res.to_text())
         return EXIT_OK
     if sc.aiding is None:
         from ..scenario import ScenarioError
-        raise ScenarioError(f"{args.scenario}: no [aiding] table; add one or use --fix-table")
+        raise ScenarioError("no [aiding] table; add one or use --fix-table", file=args.scenario)
     res = kalman.kalman_scenario(sc, progress=_progress("kalman", args.quiet))
     if args.csv:
         from ..atomic import write_atomic
@@ -178,19 +271,30 @@ def cmd_simulate(args):
 
     import numpy as np
 
+    from .. import worksize
     from ..earth import NMI
     from ..io.scenariofiles import load_scenario
     from ..scenario import ScenarioError
     from ..simulation import config_from_scenario
-    if args.rate is not None and not args.rate > 0:
-        raise ScenarioError(f"--rate: the sample rate must be positive, got {args.rate} Hz")
     if args.output and os.path.splitext(args.output)[1].lower() not in (".nc", ".mat"):
-        raise ScenarioError(f"--output {args.output}: the format follows the extension, .nc (NetCDF) or .mat")
-    if args.monte_carlo < 0:
-        raise ScenarioError(f"--monte-carlo: expected a number of runs, got {args.monte_carlo}")
-    sc = load_scenario(args.scenario)
+        raise ScenarioError(f"the format follows the extension, .nc (NetCDF) or .mat; got {args.output!r}",
+                            key="--output")
+    _writable(args.output, "--output")
+    if args.monte_carlo == 0 and (args.workers is not None or args.scheduler is not None):
+        opt = "--workers" if args.workers is not None else "--scheduler"
+        raise ScenarioError("applies to a Monte Carlo run only; add --monte-carlo N", key=opt)
     duration = _times(args.duration, "--duration")[0] if args.duration else None
+    sc = load_scenario(args.scenario)
+    out = sc.output_step or 60.0
+    if duration is not None and duration < out:
+        raise ScenarioError(f"{duration:g} s is shorter than the output interval {out:g} s of "
+                            f"{args.scenario}; give at least one output interval", key="--duration")
     cfg = config_from_scenario(sc, sample_rate=args.rate, seed=args.seed, duration=duration)
+    try:
+        worksize.check(worksize.truth_work(cfg.duration, cfg.sample_rate, cfg.output_interval,
+                                           max(args.monte_carlo, 1)), allow_large=args.allow_large)
+    except RinscovError as exc:
+        raise RinscovError(exc.message, file=args.scenario) from None
     if duration is not None and abs(cfg.duration - duration) > 1e-9:
         print(f"note: duration rounded down to {cfg.duration:g} s, a whole number of output intervals "
               f"({cfg.output_interval:g} s)", file=sys.stderr)
@@ -249,9 +353,18 @@ def cmd_validate(args):
     load-time check (:func:`rinscov.io.load`); prints one line per file and
     stops at the first bad one (exit 2); ``args`` are the parsed arguments.
     """
+    from .. import worksize
     from ..io import load
+    from ..scenario import Scenario
     for path in args.files:
         obj = load(path)
+        if isinstance(obj, Scenario):
+            try:
+                worksize.check(worksize.linear_work(obj), allow_large=args.allow_large)
+                if obj.aiding is not None:
+                    worksize.check(worksize.kalman_work(obj), allow_large=args.allow_large)
+            except RinscovError as exc:
+                raise RinscovError(exc.message, file=path) from None
         print(f"{path}: ok ({type(obj).__name__} {getattr(obj, 'name', '')!r})")
     return EXIT_OK
 
@@ -291,7 +404,7 @@ def build_parser():
     """The ``argparse`` parser of the ``rinscov`` command, one sub-command per
     ``cmd_*`` function (each sub-parser sets ``func``).
     """
-    p = argparse.ArgumentParser(prog="rinscov", description="Error analysis of rotation-modulated INS.")
+    p = _Parser(prog="rinscov", description="Error analysis of rotation-modulated INS.")
     p.add_argument("--version", action="version", version=f"rinscov {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
 
@@ -299,8 +412,8 @@ def build_parser():
     s.add_argument("file", help="scheme or schedule TOML file")
     s.add_argument("--symbolic", action="store_true", help="print the integrals in the paper's symbols")
     s.add_argument("--json", action="store_true", help="JSON instead of a table")
-    s.add_argument("--lat", type=float, default=45.0, help="latitude, deg (default 45)")
-    s.add_argument("--policy", default="paper", help="fusion policy for a joint schedule (default paper)")
+    s.add_argument("--lat", type=_latitude, default=45.0, help="latitude, deg (default 45)")
+    s.add_argument("--policy", default=None, help="fusion policy for a joint schedule (default paper)")
     s.add_argument("--imu", help="IMU file: also print the integrals times its error values")
     s.add_argument("--mode", default="all", choices=["all", "rest", "coupling", "earth"],
                    help="which inputs excite the terms (default all three)")
@@ -310,7 +423,7 @@ def build_parser():
     s.add_argument("files", nargs="+", help="scheme / schedule files")
     s.add_argument("--json", action="store_true", help="JSON instead of a table")
     s.add_argument("--junit", metavar="FILE", help="also write JUnit XML")
-    s.add_argument("--lat", type=float, default=45.0, help="latitude, deg (default 45)")
+    s.add_argument("--lat", type=_latitude, default=45.0, help="latitude, deg (default 45)")
     s.set_defaults(func=cmd_check)
 
     s = sub.add_parser("propagate", help="linear error propagation of a scenario")
@@ -320,6 +433,7 @@ def build_parser():
     s.add_argument("--csv", metavar="FILE")
     s.add_argument("--json", metavar="FILE")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.add_argument("--allow-large", action="store_true", help="run even when the work estimate exceeds the limits")
     s.set_defaults(func=cmd_propagate)
 
     s = sub.add_parser("budget", help="error budget of a scenario")
@@ -327,6 +441,7 @@ def build_parser():
     s.add_argument("--times", help="times, e.g. 1h,24h,72h (default)")
     s.add_argument("--format", default="text", choices=["text", "markdown", "csv", "json"])
     s.add_argument("--output", metavar="FILE")
+    s.add_argument("--allow-large", action="store_true", help="run even when the work estimate exceeds the limits")
     s.set_defaults(func=cmd_budget)
 
     s = sub.add_parser("kalman", help="covariance analysis with aiding (position fixes, zero velocity, depth)")
@@ -338,19 +453,22 @@ def build_parser():
     s.add_argument("--markdown", action="store_true", help="Markdown instead of text")
     s.add_argument("--csv", metavar="FILE", help="also write the time series as CSV")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.add_argument("--allow-large", action="store_true", help="run even when the work estimate exceeds the limits")
     s.set_defaults(func=cmd_kalman)
 
     s = sub.add_parser("simulate", help="nonlinear truth simulation of a scenario")
     s.add_argument("scenario")
-    s.add_argument("--monte-carlo", type=int, default=0, metavar="N", help="N Monte Carlo runs")
+    s.add_argument("--monte-carlo", type=_positive_int, default=0, metavar="N", help="N Monte Carlo runs (N >= 1)")
     g = s.add_mutually_exclusive_group()
-    g.add_argument("--workers", type=int, metavar="K", help="local worker processes")
-    g.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address")
-    s.add_argument("--rate", type=float, help="IMU sample rate, Hz (default 100)")
+    g.add_argument("--workers", type=_positive_int, metavar="K", help="local worker processes (with --monte-carlo)")
+    g.add_argument("--scheduler", type=_scheduler, metavar="ADDRESS",
+                   help="Dask scheduler address, e.g. tcp://host:8786 (with --monte-carlo)")
+    s.add_argument("--rate", type=_rate, help="IMU sample rate, Hz (default 100)")
     s.add_argument("--duration", help="override the duration, e.g. 24h")
-    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--seed", type=_seed, default=0, help="root seed of the noise and the draws (integer >= 0)")
     s.add_argument("--output", metavar="FILE", help="result file (.nc or .mat)")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.add_argument("--allow-large", action="store_true", help="run even when the work estimate exceeds the limits")
     s.set_defaults(func=cmd_simulate)
 
     s = sub.add_parser("report", help="write an HTML + Markdown report (default preset: paper)")
@@ -368,20 +486,21 @@ def build_parser():
 
     s = sub.add_parser("validate", help="load model files and run every load-time check (exit 0 ok, 2 bad)")
     s.add_argument("files", nargs="+", help="IMU, scheme, schedule or scenario files")
+    s.add_argument("--allow-large", action="store_true", help="accept scenarios whose work estimate exceeds the limits")
     s.set_defaults(func=cmd_validate)
 
     s = sub.add_parser("design", help="dwell-time and fusion-weight design (cvxpy)")
     s.add_argument("what", choices=["dwell", "fusion"])
     s.add_argument("file", help="scheme (dwell), schedule or scenario (fusion) file")
     s.add_argument("--objective", default=None, help="design objective (see docs/design.md)")
-    s.add_argument("--min-dwell", type=float, default=None, metavar="S",
+    s.add_argument("--min-dwell", type=_positive_seconds, default=None, metavar="S",
                    help="shortest allowed dwell, s (default: the shortest stop of the file)")
-    s.add_argument("--lat", type=float, default=45.0)
+    s.add_argument("--lat", type=_latitude, default=45.0, help="latitude, deg (default 45)")
     s.set_defaults(func=cmd_design)
 
     s = sub.add_parser("modes", help="modes of the static error dynamics (Schuler, Earth rate, Foucault)")
     s.add_argument("target", nargs="?", default=None, help="scenario file (optional)")
-    s.add_argument("--lat", type=float, default=45.0)
+    s.add_argument("--lat", type=_latitude, default=45.0, help="latitude, deg (default 45)")
     s.set_defaults(func=cmd_modes)
     return p
 

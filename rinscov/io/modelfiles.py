@@ -9,9 +9,10 @@ import math
 
 from .. import modulation
 from ..errors import RinscovError
+from ..fusion import policy_names
 from ..imu import ImuErrors, SensorErrors
 from ..schemes import Cancellation, FusionTable, JointSchedule, Rotate, Scheme, SchemeError, Stop, from_psins_rows
-from .tables import ModelFileError, at, check_keys, read_toml, reference, string
+from .tables import ModelFileError, at, build, check_keys, read_toml, reference, string
 from .units import parse, parse_matrix, parse_vector
 
 # ---------------------------------------------------------------- IMU sets
@@ -35,9 +36,13 @@ def _sensor(table, keys, white_key, rw_key, where, halve_asym):
             kw["misalignment"] = at(parse_matrix, table[key], kind, w)
         elif key == "correlation_time":
             kw["correlation_time"] = at(parse, table[key], kind, w)
+            if not kw["correlation_time"] > 0:
+                raise ModelFileError(f"{w}: a correlation time must be positive, got {table[key]!r}")
         else:
             name = {"asymmetry": "asym", white_key: "white", rw_key: "random_walk"}.get(key, key)
             kw[name] = at(parse_vector, table[key], kind, w)
+            if name in ("white", "random_walk", "bias_instability") and (kw[name] < 0).any():
+                raise ModelFileError(f"{w}: a noise density or sigma must not be negative, got {table[key]!r}")
     if "asym" in kw and halve_asym:
         kw["asym"] = kw["asym"] / 2.0
     try:
@@ -81,6 +86,7 @@ def load_imu(path, data=None):
 
 
 # ----------------------------------------------------------------- schemes
+
 _SEG_ROTATE = ("rotate", "angle", "rate", "accel", "label", "frame")
 _SEG_STOP = ("stop", "label", "symbol")
 
@@ -99,11 +105,11 @@ def _segment(seg, defaults, where):
         if rate is None:
             raise ModelFileError(f"{where}.rate: missing (give it here or in [scheme] rate)")
         accel = seg.get("accel", defaults.get("accel"))
-        return at(lambda: Rotate(
-            axis=axis, angle=parse(seg["angle"], "angle", f"{where}.angle"),
-            rate=parse(rate, "rate", f"{where}.rate"),
-            accel=math.inf if accel is None else parse(accel, "angular_accel", f"{where}.accel"),
-            label=string(seg, "label", where, ""), frame=string(seg, "frame", where)))
+        kw = dict(axis=axis, angle=at(parse, seg["angle"], "angle", f"{where}.angle"),
+                  rate=at(parse, rate, "rate", f"{where}.rate"),
+                  accel=math.inf if accel is None else at(parse, accel, "angular_accel", f"{where}.accel"),
+                  label=string(seg, "label", where, ""), frame=string(seg, "frame", where))
+        return build(Rotate, kw, where)
     check_keys(seg, _SEG_STOP, where)
     dur = seg["stop"]
     if dur == "derive":
@@ -165,14 +171,17 @@ def load_scheme(path, data=None):
     if "psins_rows" in head:
         if "segment" in data:
             raise ModelFileError(f"{w}: give either psins_rows or [[segment]] tables, not both")
-        scheme = at(lambda: from_psins_rows(head["psins_rows"], **common))
+        try:
+            scheme = from_psins_rows(head["psins_rows"], **common)
+        except RinscovError as exc:
+            raise ModelFileError(f"{w}.psins_rows: {exc}") from None
     else:
         segs = data.get("segment")
         if not isinstance(segs, list) or not segs:
             raise ModelFileError(f"{path}: expected one or more [[segment]] tables")
         defaults = {k: head[k] for k in ("rate", "accel") if k in head}
         segments = tuple(_segment(s, defaults, f"{path}: segment[{i + 1}]") for i, s in enumerate(segs))
-        scheme = at(lambda: Scheme(segments=segments, **common))
+        scheme = build(Scheme, dict(segments=segments, **common), str(path))
     if scheme.symbols:
         der = data.get("derive")
         if der is None:
@@ -224,28 +233,46 @@ def load_schedule(path, data=None):
         check_keys(entry, ("scheme", "lag"), wi, required=("scheme",))
         schemes.append(load_scheme(*reference(path, entry["scheme"], f"{wi}.scheme", "scheme")))
         lags.append(at(parse, entry.get("lag", "0 s"), "time", f"{wi}.lag"))
-    canc = dict(data.get("cancels", {}))
+    canc = data.get("cancels", {})
+    if not isinstance(canc, dict):
+        raise ModelFileError(f"{path}: cancels: expected a table [cancels], got {canc!r:.40}")
+    canc = dict(canc)
     policies = canc.pop("policies", ["paper"])
     if not isinstance(policies, list) or not all(isinstance(x, str) for x in policies):
         raise ModelFileError(f"{path}: cancels.policies: expected a list of policy names")
     cancels = _cancellation(canc, f"{path}: cancels")
     tables = []
-    for i, t in enumerate(data.get("table", [])):
+    table_list = data.get("table", [])
+    if not isinstance(table_list, list):
+        raise ModelFileError(f"{path}: table: expected [[table]] tables, got {table_list!r:.40}")
+    for i, t in enumerate(table_list):
         wt = f"{path}: table[{i + 1}]"
         check_keys(t, ("name", "description", "rows"), wt, required=("name", "rows"))
+        if not isinstance(t["rows"], list) or not t["rows"]:
+            raise ModelFileError(f"{wt}.rows: expected a list of [imu_number, \"start\", \"end\"] rows, "
+                                 f"got {t['rows']!r:.40}")
         rows = []
         for j, r in enumerate(t["rows"]):
-            if not isinstance(r, list) or len(r) != 3 or not isinstance(r[0], int):
-                raise ModelFileError(f"{wt}.rows[{j + 1}]: expected [imu_number, \"start\", \"end\"]")
+            wr = f"{wt}.rows[{j + 1}]"
+            if not isinstance(r, list) or len(r) != 3 or not isinstance(r[0], int) or isinstance(r[0], bool):
+                raise ModelFileError(f"{wr}: expected [imu_number, \"start\", \"end\"], got {r!r:.60}")
             if not 1 <= r[0] <= len(schemes):
-                raise ModelFileError(f"{wt}.rows[{j + 1}]: IMU number {r[0]} outside 1..{len(schemes)}")
-            rows.append((r[0] - 1, at(parse, r[1], "time", f"{wt}.rows[{j + 1}][2]"),
-                         at(parse, r[2], "time", f"{wt}.rows[{j + 1}][3]")))
+                raise ModelFileError(f"{wr}: IMU number {r[0]} outside 1..{len(schemes)}")
+            t0, t1 = at(parse, r[1], "time", f"{wr}[2]"), at(parse, r[2], "time", f"{wr}[3]")
+            if not t1 > t0:
+                raise ModelFileError(f"{wr}: the end {r[2]!r} must come after the start {r[1]!r}")
+            rows.append((r[0] - 1, t0, t1))
         tables.append(FusionTable(name=string(t, "name", wt), rows=tuple(rows),
                                   description=string(t, "description", wt, "")))
     try:
-        return JointSchedule(name=string(head, "name", w), schemes=tuple(schemes), lags=tuple(lags),
-                             tables=tuple(tables), description=string(head, "description", w, ""),
-                             cancels=cancels, cancels_policies=tuple(policies))
+        schedule = JointSchedule(name=string(head, "name", w), schemes=tuple(schemes), lags=tuple(lags),
+                                 tables=tuple(tables), description=string(head, "description", w, ""),
+                                 cancels=cancels, cancels_policies=tuple(policies))
     except SchemeError as exc:
         raise ModelFileError(f"{path}: {exc}") from None
+    known = policy_names(schedule)
+    for name in policies:
+        if name not in known:
+            raise ModelFileError(f"{path}: cancels.policies: unknown fusion policy {name!r}; "
+                                 f"this schedule accepts {', '.join(known)}")
+    return schedule

@@ -64,7 +64,6 @@ when one kind comes with several patterns.
 Referenced files are resolved relative to the scenario file and loaded with
 :func:`rinscov.io.modelfiles.load_imu`, ``load_scheme`` and ``load_schedule``.
 """
-from ..errors import RinscovError
 from ..scenario import (
     AIDING_KINDS,
     Aiding,
@@ -76,7 +75,7 @@ from ..scenario import (
     VerticalChannel,
 )
 from .modelfiles import load_imu, load_schedule, load_scheme
-from .tables import ModelFileError, at, check_keys, read_toml, reference, string
+from .tables import ModelFileError, at, build, check_keys, read_toml, reference, string
 from .units import parse, parse_vector
 
 _HEAD = ("name", "description", "imu", "imus", "scheme", "schedule", "policy", "latitude",
@@ -141,7 +140,7 @@ def load_scenario(path, data=None):
         wv = f"{path}: vehicle"
         check_keys(data["vehicle"], _VEHICLE, wv)
         vk = {k: at(parse, v, _VEHICLE[k], f"{wv}.{k}") for k, v in data["vehicle"].items()}
-        kw["vehicle"] = _build(VehicleMotion, vk, wv)
+        kw["vehicle"] = build(VehicleMotion, vk, wv)
     if "vertical" in data:
         wz = f"{path}: vertical"
         tab = data["vertical"]
@@ -153,16 +152,16 @@ def load_scenario(path, data=None):
             vk["time_constant"] = at(parse, tab["time_constant"], "time", f"{wz}.time_constant")
         if "damping" in tab:
             vk["damping"] = at(parse, tab["damping"], "ratio", f"{wz}.damping")
-        kw["vertical"] = _build(VerticalChannel, vk, wz)
+        kw["vertical"] = build(VerticalChannel, vk, wz)
     if "initial" in data:
         wi = f"{path}: initial"
         check_keys(data["initial"], _INITIAL, wi)
         ik = {k: at(parse_vector, v, _INITIAL[k], f"{wi}.{k}") for k, v in data["initial"].items()}
-        kw["initial"] = _build(InitialErrors, ik, wi)
+        kw["initial"] = build(InitialErrors, ik, wi)
     if "aiding" in data:
         kw["aiding"] = _aiding(path, data["aiding"], kw.get("vertical", VerticalChannel()),
                                kw.get("vehicle", VehicleMotion()))
-    return _build(Scenario, kw, f"{path}")
+    return build(Scenario, kw, w)
 
 
 def _aiding(path, tab, vertical, vehicle):
@@ -188,7 +187,7 @@ def _aiding(path, tab, vertical, vehicle):
                 if k in item:
                     unit = _SIGMA_KIND[kind] if k in ("sigma", "filter_sigma") else "time"
                     mk[k] = at(parse, item[k], unit, f"{wm}.{k}")
-            meas.append(_build(Measurement, mk, wm))
+            meas.append(build(Measurement, mk, wm))
     if not meas:
         raise ModelFileError(f"{wa}: no measurement table; give at least one of "
                              f"{', '.join('[aiding.' + k + ']' for k in AIDING_KINDS)}")
@@ -216,15 +215,8 @@ def _aiding(path, tab, vertical, vehicle):
             wi = f"{wf}.initial"
             check_keys(ft["initial"], _INITIAL, wi)
             ik = {k: at(parse_vector, v, _INITIAL[k], f"{wi}.{k}") for k, v in ft["initial"].items()}
-            fk["initial"] = _build(InitialErrors, ik, wi)
-        fm = _build(FilterModel, fk, wf)
+            fk["initial"] = build(InitialErrors, ik, wi)
+        fm = build(FilterModel, fk, wf)
     else:
         fm = FilterModel()
-    return _build(Aiding, {"measurements": tuple(meas), "filter": fm}, wa)
-
-
-def _build(cls, kw, where):
-    try:
-        return cls(**kw)
-    except RinscovError as exc:
-        raise ModelFileError(f"{where}: {exc}") from None
+    return build(Aiding, {"measurements": tuple(meas), "filter": fm}, wa)

@@ -189,6 +189,27 @@ def at(fn, *args):
         raise ModelFileError(str(exc)) from None
 
 
+def build(cls, kw: dict, where: str):
+    """``cls(**kw)`` for a dataclass read from a file; an error that names a
+    field (:attr:`RinscovError.key`) is reported at that key of ``where``.
+
+    Parameters
+    ----------
+    cls : type
+        The dataclass.
+    kw : dict
+        Its fields, already parsed.
+    where : str
+        ``"FILE: table"`` the fields come from.
+    """
+    try:
+        return cls(**kw)
+    except RinscovError as exc:
+        if exc.key:
+            raise ModelFileError(f"{where}.{exc.key}: {exc.message}") from None
+        raise ModelFileError(f"{where}: {exc}") from None
+
+
 def resolve(base: str | os.PathLike, rel: str) -> str:
     """``rel`` relative to the folder of the file ``base`` (absolute paths stay).
 
@@ -227,7 +248,10 @@ def reference(base, rel, where: str, expected: str) -> tuple[str, dict]:
         raise ModelFileError(f"{where}: {rel!r} is this file itself, expected a [{expected}] file")
     if not os.path.exists(path):
         raise ModelFileError(f"{where}: no such file {rel!r} (looked for {Path(path)})")
-    data = read_toml(path)
+    try:
+        data = read_toml(path)
+    except ModelFileError as exc:
+        raise ModelFileError(f"{where}: {rel!r}: {exc.message}") from None
     kind = kind_of_data(data, path)
     if kind != expected:
         raise ModelFileError(f"{where}: {rel!r} is a [{kind}] file, expected [{expected}]")

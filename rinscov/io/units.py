@@ -52,6 +52,28 @@ def _normalise(text):
     return t
 
 
+MAX_TEXT = 200
+"""Longest quantity string accepted (model files write a few characters)."""
+MAX_EXPONENT = 4.0
+"""Largest ``|power|`` a unit may carry (``sqrt``, ``**2``, ``**1.5`` are the real ones)."""
+_POWER = re.compile(r"\*\*\s*\(?\s*([-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?)")
+_CHAIN = re.compile(r"\*\*\s*\(?\s*[-+]?[0-9.eE+-]+\s*\)?\s*\*\*")
+
+
+def _screen(text, where, desc, example):
+    """Refuse, before pint sees it, a string whose evaluation could take
+    unbounded time or memory (pint evaluates ``10**10**10`` exactly)."""
+    if len(text) > MAX_TEXT:
+        raise UnitError(f"{where}: expected {desc} such as '{example}', got a {len(text)}-character string")
+    if _CHAIN.search(text):
+        raise UnitError(f"{where}: expected {desc} such as '{example}'; a power of a power is not a unit, "
+                        f"got {text!r}")
+    for m in _POWER.finditer(text):
+        if abs(float(m.group(1))) > MAX_EXPONENT:
+            raise UnitError(f"{where}: expected {desc} such as '{example}'; the power {m.group(1)} is not one "
+                            f"of a unit (|power| <= {MAX_EXPONENT:g}), got {text!r}")
+
+
 def _describe(q):
     dim = str(q.dimensionality)
     ang = dict(q.to_base_units().unit_items()).get("radian", 0)
@@ -86,19 +108,26 @@ def parse(value, kind, where="value"):
         raise UnitError(f"{where}: expected {desc} with its unit, such as '{example}', got the bare number {value!r}")
     if not isinstance(value, str):
         raise UnitError(f"{where}: expected {desc} such as '{example}', got {value!r}")
+    text = _normalise(value)
+    _screen(text, where, desc, example)
     try:
-        q = _UREG.Quantity(_normalise(value))
-    except Exception as exc:   # pint raises several unrelated types
+        q = _UREG.Quantity(text)
+    except Exception as exc:   # pint raises several unrelated types (and OverflowError)
         raise UnitError(f"{where}: cannot read {value!r} as {desc} such as '{example}' ({exc})") from None
     if not isinstance(q, pint.Quantity):
         q = _UREG.Quantity(q)
-    base = q.to_base_units()
-    got_ang = dict(base.unit_items()).get("radian", 0)
-    ref = _UREG.Quantity(_normalise(example))
-    if q.dimensionality != ref.dimensionality or abs(got_ang - ang_power) > 1e-12:
-        raise UnitError(f"{where}: expected {desc} such as '{example}' (dimension {_describe(ref)}), "
-                        f"got {value!r} of dimension {_describe(q)}")
-    mag = float(base.magnitude)
+    try:
+        base = q.to_base_units()
+        got_ang = dict(base.unit_items()).get("radian", 0)
+        ref = _UREG.Quantity(_normalise(example))
+        if q.dimensionality != ref.dimensionality or abs(got_ang - ang_power) > 1e-12:
+            raise UnitError(f"{where}: expected {desc} such as '{example}' (dimension {_describe(ref)}), "
+                            f"got {value!r} of dimension {_describe(q)}")
+        mag = float(base.magnitude)
+    except (OverflowError, TypeError, ValueError) as exc:
+        if isinstance(exc, UnitError):
+            raise
+        raise UnitError(f"{where}: {value!r} is not a finite {desc} ({type(exc).__name__})") from None
     if not np.isfinite(mag):
         raise UnitError(f"{where}: {value!r} is not finite")
     return mag
