@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from rinscov import earth
-from rinscov.cli.design import modes_report
+from rinscov.cli.modes import modes_report
 from rinscov.frames import skew
 from rinscov.fusion import Selector
 from rinscov.io import load

@@ -23,10 +23,7 @@ fusion FILE
 import math
 from dataclasses import fields, replace
 
-import numpy as np
-
 from .. import design
-from ..linear.modes import ModesError, harmonic_response, modes_table
 from ..schemes import SchemeError, Stop
 
 
@@ -129,82 +126,3 @@ def run(args):
     if args.what == "fusion":
         return run_fusion(args)
     raise SchemeError(f"unknown design target {args.what!r}; use 'dwell' or 'fusion'")
-
-
-# ------------------------------------------------------------ modes command
-# File loading for `rinscov modes` lives here, so that rinscov.linear.modes stays a
-# numeric module.
-def _target(path):
-    """(label, timelines, weights, period, breaks) of a scheme, schedule or scenario file."""
-    from ..fusion import Selector
-    from ..io import kind_of, load
-    from ..timeline import Timeline
-    kind = kind_of(path)
-    obj = load(path)
-    if kind == "scenario":
-        if getattr(obj, "schedule", None) is not None:
-            sel = Selector(obj.schedule, obj.policy)
-            return (f"schedule {obj.schedule.name!r}, policy {sel.policy_name!r}", sel.timelines, sel.weights,
-                    sel.period, sel.boundaries(0.0, sel.period))
-        if getattr(obj, "scheme", None) is not None:
-            tl = Timeline(obj.scheme)
-            return f"scheme {obj.scheme.name!r}", (tl,), None, tl.period, ()
-        raise ModesError(f"{path}: a strapdown scenario has no rotation harmonics")
-    if kind == "schedule":
-        sel = Selector(obj, "paper" if any(t.name == "paper" for t in obj.tables) else "hold")
-        return (f"schedule {obj.name!r}, policy {sel.policy_name!r}", sel.timelines, sel.weights, sel.period,
-                sel.boundaries(0.0, sel.period))
-    if kind == "scheme":
-        tl = Timeline(obj)
-        return f"scheme {obj.name!r}", (tl,), None, tl.period, ()
-    raise ModesError(f"{path}: 'modes' takes a scheme, schedule or scenario file, not [{kind}]")
-
-
-def _scenario_place(path):
-    """(latitude rad, height m, C_nb, heading deg) of a scenario file, or None."""
-    from ..io import kind_of, load
-    if path is None or kind_of(path) != "scenario":
-        return None
-    sc = load(path)
-    C_nb = sc.vehicle.attitude(0.0)[0][0]
-    return float(sc.latitude), float(sc.height), C_nb, math.degrees(sc.vehicle.heading)
-
-
-def modes_report(target, lat_deg=45.0):
-    """Text of ``rinscov modes [FILE] --lat``: the modes table and, for a
-    scheme, schedule or scenario file, the harmonic response of its cycle.
-    A scenario file gives its own latitude, height and heading (``lat_deg``
-    is then not used)."""
-    if not abs(lat_deg) < 89.0:
-        raise ModesError(f"latitude must be within +-89 deg, got {lat_deg}")
-    lat, h, C_nb, heading = math.radians(float(lat_deg)), 0.0, None, 0.0
-    place = _scenario_place(target)
-    if place is not None:
-        lat, h, C_nb, heading = place
-    out = [modes_table(lat, h)]
-    if target is None:
-        out.append("(give a scheme, schedule or scenario file for the response at its cycle harmonics)")
-        return "\n".join(out)
-    label, tls, weights, T, breaks = _target(target)
-    rows, dc = harmonic_response(tls, lat, weights, T, h=h, C_nb=C_nb, breaks=breaks)
-    n = len(tls)
-    out.append(f"\nresponse to modulated constant biases, {label}, cycle {T:g} s, at rest, "
-               f"heading {heading:g} deg")
-    head = f"  {'n':>3s} {'period':>10s} {'|G| gyro':>11s} {'|G| accel':>11s}"
-    for k in range(n):
-        tag = f"IMU{k + 1} " if n > 1 else ""
-        head += f" {tag + 'm/(deg/h)':>15s} {tag + 'm/ug':>12s}"
-    out.append(head)
-    for r in rows:
-        line = f"  {r.harmonic:3d} {r.period:9.5g}s {r.gain_gyro:11.4g} {r.gain_accel:11.4g}"
-        for k in range(n):
-            line += f" {r.amp_gyro[k]:15.4g} {r.amp_accel[k]:12.4g}"
-        out.append(line)
-    out.append("  |G|: largest gain into (dr_E, dr_N), m per rad/s (gyro) and m per m/s^2 (accel); "
-               "amplitudes for the worst unit horizontal bias of each IMU")
-    for k in range(n):
-        res = dc[k]
-        tag = f"IMU {k + 1}: " if n > 1 else ""
-        out.append(f"  {tag}unmodulated fraction of a unit bias (cycle mean): horizontal "
-                   f"{float(np.max(np.abs(res[:2, :2]))):.3g}, vertical (z bias) {res[2, 2]:.4g}")
-    return "\n".join(out)

@@ -392,10 +392,10 @@ def cmd_design(args):
 
 def cmd_modes(args):
     """``rinscov modes``: the static error modes of a target
-    (:func:`rinscov.cli.design.modes_report`); ``args`` are the parsed
+    (:func:`rinscov.cli.modes.modes_report`); ``args`` are the parsed
     arguments; returns the exit status.
     """
-    from .design import modes_report
+    from .modes import modes_report
     print(modes_report(args.target, lat_deg=args.lat))
     return EXIT_OK
 
