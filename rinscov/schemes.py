@@ -12,6 +12,10 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .errors import RinscovError
+from .frames import rotation
+
+CLOSURE_TOL = 1e-12
+"""Largest ``max |C_end - I|`` of a cycle declared closed."""
 
 
 class SchemeError(RinscovError):
@@ -172,6 +176,22 @@ class Scheme:
         for s in self.segments:
             if not isinstance(s, (Rotate, Stop)):
                 raise SchemeError(f"segments must be Rotate or Stop, got {s!r}")
+        if self.closed:
+            err = float(np.max(np.abs(self.end_attitude() - np.eye(3))))
+            if not err < CLOSURE_TOL:
+                raise SchemeError(f"scheme {self.name!r} is declared closed but its cycle does not "
+                                  f"return the mount to its start (max |C_end - I| = {err:.3g})")
+
+    def end_attitude(self):
+        """``C_bp`` at the end of one cycle started from ``C_bp = I`` (3, 3):
+        the product of the rotations (dwells do not matter)."""
+        C = np.eye(3)
+        for s in self.segments:
+            if isinstance(s, Rotate):
+                u = unit_axis(s.axis)
+                u_p = u if (s.frame or self.axes_frame) == "p" else C.T @ u
+                C = C @ rotation(u_p, s.angle)
+        return C
 
     @property
     def symbols(self):

@@ -18,9 +18,7 @@ import numpy as np
 from scipy.special import fresnel
 
 from .frames import rodrigues_split, rotation
-from .schemes import Rotate, Scheme, SchemeError, unit_axis
-
-CLOSURE_TOL = 1e-12
+from .schemes import CLOSURE_TOL, Rotate, Scheme, SchemeError, unit_axis
 
 
 @dataclass(frozen=True)
@@ -129,9 +127,6 @@ class Timeline:
         self.closes = self.closure_error < CLOSURE_TOL
         frames = {s.frame or scheme.axes_frame for s in segs if isinstance(s, Rotate)}
         self._frame = frames.pop() if len(frames) == 1 else ("p" if not frames else "mixed")
-        if scheme.closed and not self.closes:
-            raise SchemeError(f"scheme {scheme.name!r} is declared closed but its cycle does not "
-                              f"return the mount to its start (max |C_end - I| = {self.closure_error:.3g})")
 
     def _set_piece(self, k, j, start, length, theta, rate, acc):
         self.p_start[k, j], self.p_len[k, j] = start, length

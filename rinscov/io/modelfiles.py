@@ -196,11 +196,6 @@ def load_scheme(path, data=None):
         except RinscovError as exc:
             raise ModelFileError(f"{path}: derive: {exc}") from None
         scheme = scheme.with_dwells(values)
-    try:
-        from ..timeline import Timeline
-        Timeline(scheme)
-    except SchemeError as exc:
-        raise ModelFileError(f"{path}: {exc}") from None
     return scheme
 
 
