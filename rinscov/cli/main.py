@@ -2,6 +2,7 @@
 layers below (analyses, reports).  Bad input ends in one clear message and
 exit status 2, never a traceback."""
 import argparse
+import importlib.util
 import math
 import os
 import re
@@ -280,6 +281,9 @@ def cmd_simulate(args):
         raise ScenarioError(f"the format follows the extension, .nc (NetCDF) or .mat; got {args.output!r}",
                             key="--output")
     _writable(args.output, "--output")
+    if args.scheduler is not None and importlib.util.find_spec("distributed") is None:
+        raise ScenarioError("a Dask cluster needs dask[distributed], an optional part: "
+                            "pip install 'rinscov[cluster]'", key="--scheduler")
     if args.monte_carlo == 0 and (args.workers is not None or args.scheduler is not None):
         opt = "--workers" if args.workers is not None else "--scheduler"
         raise ScenarioError("applies to a Monte Carlo run only; add --monte-carlo N", key=opt)
