@@ -13,11 +13,14 @@ import re
 
 import numpy as np
 import pint
+from pint.util import to_units_container
 
 _UREG = pint.UnitRegistry()
 _UREG.define("gee = 9.80665 * meter / second ** 2")
 if "ppm" not in _UREG:
     _UREG.define("ppm = 1e-6")
+if "kn" not in _UREG:
+    _UREG.define("@alias knot = kn")
 
 # kind: (pint dimensionality, angle power, human description, example)
 KINDS = {
@@ -52,7 +55,7 @@ def _normalise(text):
 
 def _describe(q):
     dim = str(q.dimensionality)
-    ang = dict(q.to_base_units().unit_items()).get("radian", 0)
+    ang = dict(to_units_container(q.to_base_units().units)).get("radian", 0)
     s = "dimensionless" if dim == "dimensionless" else dim
     if ang:
         s = f"angle^{ang:g} x {s}" if s != "dimensionless" else f"angle^{ang:g}"
@@ -91,7 +94,7 @@ def parse(value, kind, where="value"):
     if not isinstance(q, pint.Quantity):
         q = _UREG.Quantity(q)
     base = q.to_base_units()
-    got_ang = dict(base.unit_items()).get("radian", 0)
+    got_ang = dict(to_units_container(base.units)).get("radian", 0)
     ref = _UREG.Quantity(_normalise(example))
     if q.dimensionality != ref.dimensionality or abs(got_ang - ang_power) > 1e-12:
         raise UnitError(f"{where}: expected {desc} such as '{example}' (dimension {_describe(ref)}), "
