@@ -5,7 +5,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from scipy.integrate import cumulative_trapezoid
+from scipy.integrate import cumulative_trapezoid, trapezoid
 
 from rinscov import design
 from rinscov.fusion import Selector
@@ -161,9 +161,9 @@ def test_fusion_ripple_criteria_against_dense_quadrature(joint, imus):
         for i in (0, 1):
             b = abs(imus[k].gyro.bias[i])
             run = cumulative_trapezoid(W[:, k, None] * C[:, :2, i], t, axis=0, initial=0.0) * b
-            dev = run - np.trapezoid(run, t, axis=0) / T
+            dev = run - trapezoid(run, t, axis=0) / T
             peak = max(peak, float(np.max(np.linalg.norm(dev, axis=1))))
-            ms += float(np.trapezoid(np.sum(dev**2, axis=1), t)) / T
+            ms += float(trapezoid(np.sum(dev**2, axis=1), t)) / T
     assert res.criteria["ripple"] == pytest.approx(peak, rel=1e-3)
     assert res.criteria["ripple_rms"] == pytest.approx(math.sqrt(ms), rel=1e-3)
 

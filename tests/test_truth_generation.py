@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.integrate import trapezoid
 
 from rinscov import earth
 from rinscov.earth import DEG
@@ -130,7 +131,7 @@ def test_abs_rate_integral_across_sign_changes():
     for i in rows[:12]:
         tt = np.linspace(t[i], t[i + 1], 20001)
         w = np.einsum("nji,j->ni", tl.C_bp(tt), w_b) + tl.omega_bp_p(tt)
-        ref = np.trapezoid(np.abs(w), tt, axis=0)
+        ref = trapezoid(np.abs(w), tt, axis=0)
         assert np.max(np.abs(d["abs_dtheta"][i] - ref)) < 1e-14
         # and it differs from |int omega| on the crossing axis
         ax = np.flatnonzero(crossing[i])
@@ -143,7 +144,7 @@ def test_abs_integral_of_a_quadratic():
     ya, yb = 0.14, 0.24
     I = d * (1 / 3 - 0.45 + 0.14)
     s = np.linspace(0, 1, 200001)
-    ref = d * np.trapezoid(np.abs((s - 0.2) * (s - 0.7)), s)
+    ref = d * trapezoid(np.abs((s - 0.2) * (s - 0.7)), s)
     assert abs(K.abs_integral(ya, yb, I, d) - ref) < 1e-9
     assert K.abs_integral(1.0, 2.0, 3.0, 2.0) == 3.0          # no sign change
     assert K.abs_integral(-1.0, 1.0, 0.0, 1.0) == pytest.approx(0.5)

@@ -184,7 +184,7 @@ def test_history_remap_at_a_rate_jump_is_exact_for_a_still_body():
     for o, lo, hi in ((12, -h, 0.0), (24, -2 * h, -h)):
         tau = np.linspace(lo, hi, 4001)
         R = rotation(u, -w * tau)
-        ref_v = np.trapezoid(R @ f, tau, axis=0)
-        ref_t = np.trapezoid(R @ om, tau, axis=0) + u * w * h
+        ref_v = integrate.trapezoid(R @ f, tau, axis=0)
+        ref_t = integrate.trapezoid(R @ om, tau, axis=0) + u * w * h
         assert np.max(np.abs(nav[o + 3:o + 6] - ref_v)) < 1e-9
         assert np.max(np.abs(nav[o:o + 3] - ref_t)) < 1e-12
