@@ -116,6 +116,7 @@ def optimal_update(P, H, R, x=None, kf=None):
     x = np.zeros(n) if x is None else np.asarray(x, dtype=float)
     if kf is None or kf.dim_x != n:
         kf = KalmanFilter(dim_x=n, dim_z=H.shape[0])
+    kf.dim_z = H.shape[0]          # filterpy < 2 checks z against dim_z even when H is given
     kf.x = np.zeros((n, 1))
     kf.P = np.array(P, dtype=float)
     kf.update((H @ x)[:, None], R=R, H=H)
@@ -184,6 +185,7 @@ def consider_joint(steps, P0_true, P0_filter, M=None):
             kf.predict(F=s.c, Q=s.d)
         elif s.kind == "update":
             H, R, Hf, Rf = (np.atleast_2d(v) for v in (s.a, s.b, s.c, s.d))
+            kf.dim_z = Hf.shape[0]     # filterpy < 2 checks z against dim_z even when H is given
             kf.update(np.zeros((Hf.shape[0], 1)), R=Rf, H=Hf)
             K = kf.K
             T = np.eye(nt + nf)

@@ -305,6 +305,7 @@ def test_consider_monte_carlo(mismatched):
             samples[("prior", b)] = Ho @ (x - M @ xh)
         H, Rt, Rf = _meas(Ho, b)
         Hf = H @ M
+        kf.dim_z = H.shape[0]          # filterpy < 2 checks z against dim_z even when H is given
         kf.update(np.zeros((H.shape[0], 1)), R=Rf, H=Hf)
         z = H @ x + np.sqrt(np.diag(Rt))[:, None] * rng.standard_normal((H.shape[0], N))
         xh = xh + kf.K @ (z - Hf @ xh)
