@@ -254,7 +254,13 @@ def output_fusion(schedule, imus, latitude=math.radians(45.0), times=(3600.0, 86
         j = (s - 1) % n_int
         x_true = Phis[j] @ x_true
         kf.predict(F=Phis_s[j], Q=Qs_s[j])
+        P_pred = kf.P
         kf.update((H @ x_true)[:, None])
+        # posterior P- - K S K' (exact for filterpy's optimal gain), not filterpy's Joseph product,
+        # whose rounding (eps |I - K H|^2 |P|, |I - K H| ~ 1e4 in these scaled states) reached
+        # 1e-7 of the fused variance and changed with the BLAS
+        P_post = P_pred - kf.K @ kf.S @ kf.K.T
+        kf.P = 0.5 * (P_post + P_post.T)
         gains.append(kf.K.copy())
         if s in want:
             Pp = prior_at[s]
