@@ -1,12 +1,13 @@
 # Two commands do everything on a fresh machine (only python3, pip, make, gcc):
 #   make report   set up .venv and write the paper report to reports/paper/
 #   make test     set up .venv and run the import contract and the tests
+#   make test-floors  the same in .venv-floors, with the declared minimum versions
 PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: test report bench clean
+.PHONY: test test-floors report bench clean
 
 $(STAMP): setup.cfg pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -18,6 +19,22 @@ test: $(STAMP)
 	$(BIN)/lint-imports
 	$(BIN)/python -m pytest
 
+# Every install_requires entry at exactly its floor (constraints/floors.txt);
+# the test extras take what fits.
+FLOORS_VENV := .venv-floors
+FLOORS_BIN := $(FLOORS_VENV)/bin
+FLOORS_STAMP := $(FLOORS_VENV)/.installed-stamp
+
+$(FLOORS_STAMP): setup.cfg pyproject.toml constraints/floors.txt
+	test -x $(FLOORS_BIN)/python || $(PY) -m venv $(FLOORS_VENV)
+	$(FLOORS_BIN)/python -m pip install -q --upgrade pip
+	$(FLOORS_BIN)/python -m pip install -q -c constraints/floors.txt -e '.[test]'
+	touch $(FLOORS_STAMP)
+
+test-floors: $(FLOORS_STAMP)
+	$(FLOORS_BIN)/lint-imports
+	$(FLOORS_BIN)/python -m pytest
+
 report: $(STAMP)
 	$(BIN)/rinscov report paper
 
@@ -25,4 +42,4 @@ bench: $(STAMP)
 	$(BIN)/python scripts/bench.py
 
 clean:
-	rm -rf $(VENV) build *.egg-info .pytest_cache .hypothesis
+	rm -rf $(VENV) $(FLOORS_VENV) build *.egg-info .pytest_cache .hypothesis
