@@ -13,6 +13,7 @@ import re
 
 import numpy as np
 import pint
+from pint.util import to_units_container
 
 from ..errors import RinscovError
 
@@ -20,6 +21,8 @@ _UREG = pint.UnitRegistry()
 _UREG.define("gee = 9.80665 * meter / second ** 2")
 if "ppm" not in _UREG:
     _UREG.define("ppm = 1e-6")
+if "kn" not in _UREG:
+    _UREG.define("@alias knot = kn")
 
 # kind: (pint dimensionality, angle power, human description, example)
 KINDS = {
@@ -76,7 +79,7 @@ def _screen(text, where, desc, example):
 
 def _describe(q):
     dim = str(q.dimensionality)
-    ang = dict(q.to_base_units().unit_items()).get("radian", 0)
+    ang = dict(to_units_container(q.to_base_units().units)).get("radian", 0)
     s = "dimensionless" if dim == "dimensionless" else dim
     if ang:
         s = f"angle^{ang:g} x {s}" if s != "dimensionless" else f"angle^{ang:g}"
@@ -118,7 +121,7 @@ def parse(value, kind, where="value"):
         q = _UREG.Quantity(q)
     try:
         base = q.to_base_units()
-        got_ang = dict(base.unit_items()).get("radian", 0)
+        got_ang = dict(to_units_container(base.units)).get("radian", 0)
         ref = _UREG.Quantity(_normalise(example))
         if q.dimensionality != ref.dimensionality or abs(got_ang - ang_power) > 1e-12:
             raise UnitError(f"{where}: expected {desc} such as '{example}' (dimension {_describe(ref)}), "
