@@ -82,3 +82,13 @@ def test_integrals_symbolic_prints_paper_symbols(capsys):
 
 def test_check_rejects_an_imu_file(capsys):
     assert main(["check", model("imu", "paper_imu1.toml")]) == 2
+
+
+def test_scheduler_without_dask_names_the_extra(monkeypatch, capsys):
+    import importlib.util
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "distributed" else real(name, *a))
+    assert main(["simulate", model("scenarios", "paper_joint.toml"), "--monte-carlo", "2",
+                 "--scheduler", "tcp://localhost:8786"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--scheduler" in err[0] and "rinscov[cluster]" in err[0]

@@ -11,6 +11,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 FLOORS = os.path.join(ROOT, "constraints", "floors.txt")
 
 REQUIREMENT = re.compile(r"^([A-Za-z0-9][A-Za-z0-9._-]*)(\[[A-Za-z0-9,._ -]*\])?\s*>=\s*(\S+)$")
+OPTIONAL_EXTRAS = ("netcdf4", "cluster")
 PIN = re.compile(r"^([A-Za-z0-9][A-Za-z0-9._-]*)==(\S+)$")
 
 
@@ -21,7 +22,10 @@ def _canonical(name):
 def _install_requires():
     cfg = configparser.ConfigParser()
     cfg.read(os.path.join(ROOT, "setup.cfg"))
-    return [line.strip() for line in cfg["options"]["install_requires"].splitlines() if line.strip()]
+    lines = cfg["options"]["install_requires"].splitlines()
+    for extra in OPTIONAL_EXTRAS:   # the optional parts are held to their floors too
+        lines += cfg["options.extras_require"][extra].splitlines()
+    return [line.strip() for line in lines if line.strip() and not line.strip().startswith("#")]
 
 
 def _pins():

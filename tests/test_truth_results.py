@@ -89,3 +89,18 @@ def test_monte_carlo_result_round_trip(tmp_path, ext):
     assert np.array_equal(back.time, mc.time) and back.metadata == {"n_runs": 4}
     assert np.allclose(mc.covariance(), mc.errors[:, -1].T @ mc.errors[:, -1] / 4)
     assert mc.covariance_series().shape == (5, 9, 9)
+
+
+def test_netcdf4_without_its_optional_part(tmp_path, result, monkeypatch):
+    """Without h5netcdf/h5py (the rinscov[netcdf4] extra) results are written
+    as NetCDF-3 and read back; a NetCDF-4 file is a clear error naming the extra."""
+    nc4 = tmp_path / "run4.nc"
+    result.save(nc4)                                   # h5netcdf is installed in the test environment
+    assert nc4.read_bytes()[:4] == b"\x89HDF"
+    monkeypatch.setattr(R, "_have_netcdf4", lambda: False)
+    nc3 = tmp_path / "run3.nc"
+    result.save(nc3)
+    assert nc3.read_bytes()[:3] == b"CDF"
+    assert np.array_equal(TruthResult.load(nc3).position_error, result.position_error)
+    with pytest.raises(ResultFileError, match=r"rinscov\[netcdf4\]"):
+        TruthResult.load(nc4)

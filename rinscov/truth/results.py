@@ -67,10 +67,14 @@ def _format(path):
 
 
 def netcdf_engine():
-    """``"h5netcdf"`` (NetCDF-4) when its HDF5 backend h5py imports, else
-    ``"scipy"`` (NetCDF-3)."""
+    """``"h5netcdf"`` (NetCDF-4) when h5netcdf and its HDF5 backend h5py are
+    installed (the optional ``rinscov[netcdf4]``), else ``"scipy"`` (NetCDF-3)."""
+    return "h5netcdf" if _have_netcdf4() else "scipy"
+
+
+def _have_netcdf4():
     import importlib.util
-    return "h5netcdf" if importlib.util.find_spec("h5py") is not None else "scipy"
+    return all(importlib.util.find_spec(m) is not None for m in ("h5netcdf", "h5py"))
 
 
 def _write_netcdf(ds, tmp):
@@ -159,6 +163,9 @@ def _read(path):
         with open(path, "rb") as fh:
             magic = fh.read(4)
         engine = "scipy" if magic[:3] == b"CDF" else "h5netcdf"
+        if engine == "h5netcdf" and not _have_netcdf4():
+            raise ResultFileError(f"{path}: a NetCDF-4 file; reading it needs h5netcdf and h5py, an optional "
+                                  "part: pip install 'rinscov[netcdf4]'")
         with xr.open_dataset(path, engine=engine) as ds:
             ds.load()
             out = {k: ds[k].values for k in ds.data_vars}
