@@ -58,13 +58,14 @@ periods, steps and durations positive.  Each error names the field
 """
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
 from .checks import vector3
 from .errors import RinscovError
 from .frames import dcm_from_euler_enu
-from .fusion import policy_names
+from .fusion import Selector, policy_names
 from .imu import ImuErrors
 from .schemes import FusionTable, JointSchedule, Scheme
 
@@ -477,6 +478,12 @@ class Scenario:
             if self.policy not in names:
                 raise ScenarioError(f"unknown fusion policy {self.policy!r}; the schedule "
                                     f"{self.schedule.name!r} accepts {', '.join(names)}", key="policy")
+        if self.schedule is not None:
+            try:
+                _ = self.selector     # resolved once, here: a table that breaks the rules fails at load
+            except RinscovError as exc:
+                raise ScenarioError(f"fusion policy {getattr(self.policy, 'name', self.policy)!r}: {exc}",
+                                    key="policy") from None
         for k in ("latitude", "longitude", "height", "duration", "step"):
             v = getattr(self, k)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
@@ -531,6 +538,13 @@ class Scenario:
             if m.kind == "zero_velocity" and self.vehicle.speed != 0.0:
                 raise ScenarioError(f"scenario {self.name!r}: zero-velocity aiding needs a vehicle at rest "
                                     f"(speed is {self.vehicle.speed} m/s)")
+
+    @cached_property
+    def selector(self) -> Selector | None:
+        """The fusion :class:`~rinscov.fusion.Selector` of a joint scenario
+        (its schedule and policy resolved once, when the scenario is built);
+        None for a single scheme or a strapdown INS."""
+        return None if self.schedule is None else Selector(self.schedule, self.policy)
 
     @property
     def kind(self):

@@ -18,7 +18,7 @@ def _target(path):
     obj = load(path)
     if kind == "scenario":
         if getattr(obj, "schedule", None) is not None:
-            sel = Selector(obj.schedule, obj.policy)
+            sel = obj.selector
             return (f"schedule {obj.schedule.name!r}, policy {sel.policy_name!r}", sel.timelines, sel.weights,
                     sel.period, sel.boundaries(0.0, sel.period))
         if getattr(obj, "scheme", None) is not None:
