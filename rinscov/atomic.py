@@ -18,7 +18,7 @@ class OutputError(RinscovError):
     """An output file that cannot be written; the message names it."""
 
 
-def check_writable(path: str | os.PathLike) -> str:
+def check_writable(path: str | os.PathLike[str]) -> str:
     """Check, before any work starts, that ``path`` can be written.
 
     Parameters
@@ -42,7 +42,7 @@ def check_writable(path: str | os.PathLike) -> str:
     return path
 
 
-def atomic_write(path: str | os.PathLike, write: Callable[[str], object]) -> str:
+def atomic_write(path: str | os.PathLike[str], write: Callable[[str], object]) -> str:
     """Call ``write(tmp_path)`` and move the result to ``path`` atomically.
 
     Parameters
@@ -81,7 +81,7 @@ def atomic_write(path: str | os.PathLike, write: Callable[[str], object]) -> str
     return path
 
 
-def write_atomic(path: str | os.PathLike, data: str | bytes) -> str:
+def write_atomic(path: str | os.PathLike[str], data: str | bytes) -> str:
     """Write ``data`` (text as UTF-8, or bytes) to ``path`` atomically.
 
     Parameters
@@ -97,13 +97,13 @@ def write_atomic(path: str | os.PathLike, data: str | bytes) -> str:
     """
     raw = data.encode("utf-8") if isinstance(data, str) else data
 
-    def write(tmp):
+    def write(tmp: str) -> None:
         with open(tmp, "wb") as fh:
             fh.write(raw)
     return atomic_write(path, write)
 
 
-def _remove(tmp):
+def _remove(tmp: str) -> None:
     try:
         os.unlink(tmp)
     except FileNotFoundError:

@@ -5,13 +5,18 @@ subclass (``error``), so the message keeps the module's voice and the CLI
 its exit status 2.
 """
 import math
+from typing import TypeAlias
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from .errors import RinscovError
 
+FloatArray: TypeAlias = NDArray[np.float64]
+"""A float array; its shape and unit are given where it is used."""
 
-def vector3(x, name: str, error: type[RinscovError] = RinscovError) -> np.ndarray:
+
+def vector3(x: float | ArrayLike, name: str, error: type[RinscovError] = RinscovError) -> FloatArray:
     """A read-only (3,) float array from a scalar (broadcast) or 3 finite values.
 
     Parameters
@@ -35,7 +40,7 @@ def vector3(x, name: str, error: type[RinscovError] = RinscovError) -> np.ndarra
     return a
 
 
-def bounded(x, name: str, lo: float, hi: float, unit: str = "", error: type[RinscovError] = RinscovError,
+def bounded(x: float, name: str, lo: float, hi: float, unit: str = "", error: type[RinscovError] = RinscovError,
             closed: bool = True) -> float:
     """``float(x)``, checked to be finite and within ``[lo, hi]`` (or ``(lo, hi)``).
 

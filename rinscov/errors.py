@@ -9,6 +9,7 @@ Where the problem sits in a file, the error carries the file, the key (a
 dotted path such as ``scenario.duration`` or ``segment[2].angle``) and what
 was expected; its text is ``"FILE: KEY: message"``.
 """
+import os
 
 
 class RinscovError(ValueError):
@@ -27,7 +28,8 @@ class RinscovError(ValueError):
         What would have been accepted, for programs that read the error.
     """
 
-    def __init__(self, message: str, *, file=None, key: str | None = None, expected: str | None = None):
+    def __init__(self, message: str, *, file: str | os.PathLike[str] | None = None, key: str | None = None,
+                 expected: str | None = None) -> None:
         super().__init__(message)
         self.message = message
         self.file = None if file is None else str(file)
