@@ -4,7 +4,12 @@ Constants from NIMA TR8350.2 (WGS-84, 3rd ed., 2000), tables 3.1 and 3.4.
 The navigation frame is East-North-Up; latitude ``lat`` and longitude in rad,
 height ``h`` in m.
 """
+from collections.abc import Sequence
+from typing import overload
+
 import numpy as np
+
+from .checks import FloatArray
 
 A = 6378137.0                      # semi-major axis, m
 F = 1.0 / 298.257223563            # flattening
@@ -25,7 +30,13 @@ DEG_PER_H = DEG / 3600.0           # rad/s in one deg/h
 DEG_PER_SQRT_H = DEG / 60.0        # rad/sqrt(s) in one deg/sqrt(h)
 
 
-def radii(lat, h=0.0):
+@overload
+def radii(lat: float, h: float = 0.0) -> tuple[float, float]: ...
+@overload
+def radii(lat: FloatArray, h: float | FloatArray = 0.0) -> tuple[FloatArray, FloatArray]: ...
+@overload
+def radii(lat: float, h: FloatArray) -> tuple[FloatArray, FloatArray]: ...
+def radii(lat: float | FloatArray, h: float | FloatArray = 0.0) -> tuple[float | FloatArray, float | FloatArray]:
     """Meridian and prime-vertical radii of curvature plus height.
 
     Parameters
@@ -44,7 +55,13 @@ def radii(lat, h=0.0):
     return R_M + h, R_N + h
 
 
-def gravity(lat, h=0.0):
+@overload
+def gravity(lat: float, h: float = 0.0) -> float: ...
+@overload
+def gravity(lat: FloatArray, h: float | FloatArray = 0.0) -> FloatArray: ...
+@overload
+def gravity(lat: float, h: FloatArray) -> FloatArray: ...
+def gravity(lat: float | FloatArray, h: float | FloatArray = 0.0) -> float | FloatArray:
     """Normal gravity magnitude, m/s^2 (Somigliana, with the second-order
     free-air correction of TR8350.2 eq. 4-3).
 
@@ -65,7 +82,7 @@ def gravity(lat, h=0.0):
                 + 3.0 / A**2 * h**2)
 
 
-def gravity_n(lat, h=0.0):
+def gravity_n(lat: float, h: float = 0.0) -> FloatArray:
     """Normal gravity vector in ENU, shape (3,) (plumb-line, so the small
     north component of the ellipsoidal normal is neglected), m/s^2.
 
@@ -79,7 +96,7 @@ def gravity_n(lat, h=0.0):
     return np.array([0.0, 0.0, -gravity(lat, h)])
 
 
-def omega_ie_n(lat):
+def omega_ie_n(lat: float) -> FloatArray:
     """Earth rate in the ENU frame, rad/s, shape (3,).
 
     Parameters
@@ -90,7 +107,7 @@ def omega_ie_n(lat):
     return OMEGA_IE * np.array([0.0, np.cos(lat), np.sin(lat)])
 
 
-def omega_en_n(lat, v_n, h=0.0):
+def omega_en_n(lat: float, v_n: FloatArray | Sequence[float], h: float = 0.0) -> FloatArray:
     """Transport rate of the ENU frame for velocity ``v_n`` (m/s), rad/s.
 
     Parameters
@@ -111,7 +128,7 @@ def omega_en_n(lat, v_n, h=0.0):
     return np.array([-v_nn / R_M, v_e / R_N, v_e * np.tan(lat) / R_N])
 
 
-def C_en(lat, lon):
+def C_en(lat: float, lon: float) -> FloatArray:
     """DCM that maps ENU vectors into ECEF, shape (3, 3).
 
     Parameters

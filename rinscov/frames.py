@@ -8,13 +8,16 @@ right-handed rotation ``theta`` about the unit axis ``u`` (so that
 is built on that split.
 """
 import numpy as np
+from numpy.typing import ArrayLike
+
+from .checks import FloatArray
 
 AXES = {"x": np.array([1.0, 0.0, 0.0]),
         "y": np.array([0.0, 1.0, 0.0]),
         "z": np.array([0.0, 0.0, 1.0])}
 
 
-def skew(v):
+def skew(v: ArrayLike) -> FloatArray:
     """Skew-symmetric matrix ``[v x]``, so that ``skew(v) @ w == cross(v, w)``.
 
     ``v`` of shape (..., 3) gives (..., 3, 3).
@@ -30,14 +33,14 @@ def skew(v):
     return out
 
 
-def rodrigues_split(u):
+def rodrigues_split(u: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
     """The constant matrices ``P, Q, S`` of ``R(u, theta)`` (see module doc)."""
     u = np.asarray(u, dtype=float)
     P = np.outer(u, u)
     return P, np.eye(3) - P, skew(u)
 
 
-def rotation(u, theta):
+def rotation(u: ArrayLike, theta: float | ArrayLike) -> FloatArray:
     """DCM of a right-handed rotation ``theta`` (rad, scalar or (n,)) about
     unit axis ``u``; shape (3, 3) or (n, 3, 3)."""
     P, Q, S = rodrigues_split(u)
@@ -47,7 +50,7 @@ def rotation(u, theta):
     return P + c * Q + s * S
 
 
-def rotvec_to_dcm(phi):
+def rotvec_to_dcm(phi: ArrayLike) -> FloatArray:
     """DCM of rotation vector ``phi`` (..., 3), exact (Rodrigues)."""
     phi = np.asarray(phi, dtype=float)
     ang = np.linalg.norm(phi, axis=-1)[..., None, None]
@@ -59,14 +62,15 @@ def rotvec_to_dcm(phi):
     return np.eye(3) + a * K + b * (K @ K)
 
 
-def dcm_to_rotvec(C):
+def dcm_to_rotvec(C: ArrayLike) -> FloatArray:
     """Rotation vector of DCM ``C`` (..., 3, 3) (scipy inside)."""
     from scipy.spatial.transform import Rotation
     C = np.asarray(C, dtype=float)
     return Rotation.from_matrix(C.reshape(-1, 3, 3)).as_rotvec().reshape(C.shape[:-1])
 
 
-def dcm_from_euler_enu(heading, pitch, roll):
+def dcm_from_euler_enu(heading: float | FloatArray, pitch: float | FloatArray,
+                       roll: float | FloatArray) -> FloatArray:
     """``C_nb`` for body (right, forward, up) in ENU from heading (clockwise
     from north, rad), pitch (nose up, rad) and roll (right wing down, rad).
 
