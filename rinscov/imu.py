@@ -9,8 +9,9 @@ coupling input axis ``j`` into sensor ``i``.
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from .checks import vector3
+from .checks import FloatArray, vector3
 from .errors import RinscovError
 
 OFF_DIAGONAL = ((0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1))
@@ -21,7 +22,7 @@ class ImuError(RinscovError):
     """An IMU error set that cannot be used; the message says why."""
 
 
-def _mis(x, name):
+def _mis(x: float | ArrayLike, name: str) -> FloatArray:
     a = np.array(x, dtype=float)
     if a.shape == ():
         a = float(a) * (np.ones((3, 3)) - np.eye(3))
@@ -54,16 +55,16 @@ class SensorErrors:
     random_walk : (3,) rate random walk (gyro, rad/s/sqrt(s)) or
         acceleration random walk (m/s^2/sqrt(s)).
     """
-    bias: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    white: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    scale: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    asym: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    misalignment: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))
-    bias_instability: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    bias: FloatArray = field(default_factory=lambda: np.zeros(3))
+    white: FloatArray = field(default_factory=lambda: np.zeros(3))
+    scale: FloatArray = field(default_factory=lambda: np.zeros(3))
+    asym: FloatArray = field(default_factory=lambda: np.zeros(3))
+    misalignment: FloatArray = field(default_factory=lambda: np.zeros((3, 3)))
+    bias_instability: FloatArray = field(default_factory=lambda: np.zeros(3))
     correlation_time: float = 3600.0
-    random_walk: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    random_walk: FloatArray = field(default_factory=lambda: np.zeros(3))
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for name in ("bias", "white", "scale", "asym", "bias_instability", "random_walk"):
             object.__setattr__(self, name, vector3(getattr(self, name), name, ImuError))
         object.__setattr__(self, "misalignment", _mis(self.misalignment, "misalignment"))
@@ -73,19 +74,19 @@ class SensorErrors:
             raise ImuError("correlation_time must be positive")
 
     @property
-    def deterministic(self):
+    def deterministic(self) -> FloatArray:
         """Parameter vector of the 15 constant terms, in :data:`PARAMETERS` order."""
         mis = [self.misalignment[i, j] for i, j in OFF_DIAGONAL]
         return np.concatenate([self.bias, self.scale, self.asym, mis])
 
-    def error(self, x_p):
+    def error(self, x_p: ArrayLike) -> FloatArray:
         """Error of the triad's output for true input ``x_p`` (n, 3), without
         noise: ``(dK + dA) x + bias``, shape (n, 3)."""
         x_p = np.asarray(x_p, dtype=float)
         dK = self.scale * x_p + self.asym * np.abs(x_p)   # k+ x + k- sign(x) x
         return dK + x_p @ self.misalignment.T + self.bias
 
-    def scaled(self, factor):
+    def scaled(self, factor: float) -> "SensorErrors":
         """Every error term multiplied by ``factor`` (noises included)."""
         return replace(self, bias=self.bias * factor, white=self.white * factor,
                        scale=self.scale * factor, asym=self.asym * factor,
@@ -117,10 +118,10 @@ class ImuErrors:
     accel: SensorErrors = field(default_factory=SensorErrors)
     notes: str = ""
 
-    def scaled(self, factor):
+    def scaled(self, factor: float) -> "ImuErrors":
         return replace(self, gyro=self.gyro.scaled(factor), accel=self.accel.scaled(factor))
 
-    def without_noise(self):
+    def without_noise(self) -> "ImuErrors":
         z = np.zeros(3)
         return replace(self, gyro=replace(self.gyro, white=z, bias_instability=z, random_walk=z),
                        accel=replace(self.accel, white=z, bias_instability=z, random_walk=z))

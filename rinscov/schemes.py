@@ -7,10 +7,13 @@ IMU mount; a :class:`JointSchedule` is several schemes run together with lags
 :mod:`rinscov.io.modelfiles`.
 """
 import math
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
+from typing import Any, cast
 
 import numpy as np
 
+from .checks import FloatArray
 from .errors import RinscovError
 
 
@@ -48,9 +51,9 @@ class Rotate:
     rate: float
     accel: float = math.inf
     label: str = ""
-    frame: str = None
+    frame: str | None = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if self.frame not in (None, "p", "b"):
             raise SchemeError(f"rotation frame must be 'p', 'b' or unset, got {self.frame!r}")
         if self.axis not in AXIS_NAMES:
@@ -67,7 +70,7 @@ class Rotate:
             raise SchemeError(f"angular acceleration must be positive, got {self.accel!r}")
 
     @property
-    def profile(self):
+    def profile(self) -> tuple[float, float, float]:
         """``(t_acc, t_cruise, peak_rate)``: acceleration time, s; constant-rate
         time, s; peak rate reached, rad/s (triangular profile when the angle is
         too short to reach ``rate``)."""
@@ -85,7 +88,7 @@ class Rotate:
         return t_acc, 0.0, self.accel * t_acc
 
     @property
-    def duration(self):
+    def duration(self) -> float:
         """Segment duration, s."""
         t_acc, t_cru, _ = self.profile
         return 2.0 * t_acc + t_cru
@@ -107,9 +110,9 @@ class Stop:
     """
     duration: float
     label: str = ""
-    symbol: str = None
+    symbol: str | None = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         d = self.duration
         if not isinstance(d, (int, float)):
             raise SchemeError(f"stop duration must be a number, got {d!r}")
@@ -135,8 +138,8 @@ class Cancellation:
     tolerance : float
         Largest relative residual accepted (dimensionless).
     """
-    rest: tuple = ()
-    coupling: tuple = ()
+    rest: tuple[str, ...] = ()
+    coupling: tuple[str, ...] = ()
     tolerance: float = 1e-9
 
 
@@ -158,13 +161,13 @@ class Scheme:
     description : str
     """
     name: str
-    segments: tuple
+    segments: tuple[Rotate | Stop, ...]
     axes_frame: str = "p"
     closed: bool = True
     cancels: Cancellation = field(default_factory=Cancellation)
     description: str = ""
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if self.axes_frame not in ("p", "b"):
             raise SchemeError(f"axes_frame must be 'p' or 'b', got {self.axes_frame!r}")
         if len(self.segments) == 0:
@@ -174,38 +177,38 @@ class Scheme:
                 raise SchemeError(f"segments must be Rotate or Stop, got {s!r}")
 
     @property
-    def symbols(self):
+    def symbols(self) -> tuple[str, ...]:
         """Names of dwells still to be derived, in order of appearance."""
-        out = []
+        out: list[str] = []
         for s in self.segments:
             if isinstance(s, Stop) and math.isnan(s.duration) and s.symbol not in out:
-                out.append(s.symbol)
+                out.append(cast(str, s.symbol))         # a stop without a duration has a symbol
         return tuple(out)
 
     @property
-    def resolved(self):
+    def resolved(self) -> bool:
         """True when every duration is known."""
         return not self.symbols
 
-    def with_dwells(self, values):
+    def with_dwells(self, values: Mapping[str, float]) -> "Scheme":
         """Scheme with the symbolic dwells replaced by ``values`` (dict, s)."""
-        segs = []
+        segs: list[Rotate | Stop] = []
         for s in self.segments:
             if isinstance(s, Stop) and s.symbol in values and math.isnan(s.duration):
-                segs.append(replace(s, duration=float(values[s.symbol])))
+                segs.append(replace(s, duration=float(values[cast(str, s.symbol)])))
             else:
                 segs.append(s)
         return replace(self, segments=tuple(segs))
 
     @property
-    def period(self):
+    def period(self) -> float:
         """Cycle duration, s."""
         if not self.resolved:
             raise SchemeError(f"scheme {self.name!r} has underived dwells {self.symbols}")
         return float(math.fsum(s.duration for s in self.segments))
 
     @property
-    def rotation_axes(self):
+    def rotation_axes(self) -> list[str]:
         """Set of axis names the scheme rotates about."""
         return sorted({s.axis for s in self.segments if isinstance(s, Rotate)})
 
@@ -218,7 +221,7 @@ class FusionTable:
     of the schedule (IMU 0's cycle start); the rows must tile the cycle.
     """
     name: str
-    rows: tuple
+    rows: tuple[tuple[int, float, float], ...]
     description: str = ""
 
 
@@ -243,14 +246,14 @@ class JointSchedule:
         The fusion policies under which ``cancels`` is claimed.
     """
     name: str
-    schemes: tuple
-    lags: tuple
-    tables: tuple = ()
+    schemes: tuple[Scheme, ...]
+    lags: tuple[float, ...]
+    tables: tuple[FusionTable, ...] = ()
     description: str = ""
     cancels: Cancellation = field(default_factory=Cancellation)
-    cancels_policies: tuple = ("paper",)
+    cancels_policies: tuple[str, ...] = ("paper",)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if len(self.schemes) < 2:
             raise SchemeError("a joint schedule needs at least two IMUs")
         if len(self.lags) != len(self.schemes):
@@ -260,10 +263,10 @@ class JointSchedule:
             raise SchemeError(f"the IMUs of a joint schedule must share one period, got {periods} s")
 
     @property
-    def period(self):
+    def period(self) -> float:
         return self.schemes[0].period
 
-    def table(self, name):
+    def table(self, name: str) -> FusionTable:
         for t in self.tables:
             if t.name == name:
                 return t
@@ -271,7 +274,8 @@ class JointSchedule:
                           f"it has {[t.name for t in self.tables]}")
 
 
-def from_psins_rows(rows, name="psins", axes_frame="p", **kw):
+def from_psins_rows(rows: Iterable[Sequence[str | float]], name: str = "psins", axes_frame: str = "p",
+                    **kw: Any) -> Scheme:
     """Scheme from the row table PSINS users keep.
 
     Parameters
@@ -287,7 +291,7 @@ def from_psins_rows(rows, name="psins", axes_frame="p", **kw):
     **kw
         Further :class:`Scheme` fields (``closed``, ``cancels``, ``description``).
     """
-    segs = []
+    segs: list[Rotate | Stop] = []
     for i, row in enumerate(rows):
         if len(row) != 4:
             raise SchemeError(f"PSINS row {i + 1}: expected 4 columns (axis, angle, "
@@ -316,6 +320,6 @@ def from_psins_rows(rows, name="psins", axes_frame="p", **kw):
     return Scheme(name=name, segments=tuple(segs), axes_frame=axes_frame, **kw)
 
 
-def unit_axis(name):
+def unit_axis(name: str) -> FloatArray:
     """Unit vector of axis ``name`` (3,)."""
     return np.eye(3)[AXIS_NAMES.index(name)]
