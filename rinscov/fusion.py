@@ -18,10 +18,13 @@ Policies
 any other name is looked up among the schedule's tables; a
 :class:`WeightedPolicy` gives blends.
 """
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
+from .checks import FloatArray
 from .schemes import FusionTable, JointSchedule, SchemeError
 from .timeline import Timeline
 
@@ -33,7 +36,7 @@ class WeightedPolicy:
     """Explicit blend: ``pieces = ((t_start, t_end, weights), ...)`` tiling
     one cycle, weights (n_imu,) non-negative summing to one."""
     name: str
-    pieces: tuple
+    pieces: tuple[tuple[float, float, ArrayLike], ...]
 
 
 class Selector:
@@ -45,7 +48,7 @@ class Selector:
     policy : str, FusionTable or WeightedPolicy
     """
 
-    def __init__(self, schedule: JointSchedule, policy="paper"):
+    def __init__(self, schedule: JointSchedule, policy: str | FusionTable | WeightedPolicy = "paper") -> None:
         self.schedule = schedule
         self.timelines = tuple(Timeline(s, lag) for s, lag in zip(schedule.schemes, schedule.lags))
         self.n_imu = len(self.timelines)
@@ -54,6 +57,7 @@ class Selector:
             self.policy_name = policy.name
             pieces = [(float(a), float(b), np.asarray(w, dtype=float)) for a, b, w in policy.pieces]
         else:
+            rows: Sequence[tuple[int, float, float]]
             if isinstance(policy, str) and policy == "hold":
                 rows = self._rule(latest=False)
             elif isinstance(policy, str) and policy == "latest":
@@ -68,7 +72,7 @@ class Selector:
         self._W = np.stack([p[2] for p in self.pieces])
 
     # -------------------------------------------------------------- rules
-    def _rule(self, latest, warmup=2):
+    def _rule(self, latest: bool, warmup: int = 2) -> list[tuple[int, float, float]]:
         """Rows ``(imu, t_start, t_end)`` of the ``hold`` or ``latest`` rule.
 
         The rule runs over ``warmup`` cycles before ``[0, T)`` and one after,
@@ -111,9 +115,9 @@ class Selector:
         if pa != pb:
             raise SchemeError(f"policy {'latest' if latest else 'hold'!r} does not settle into a selection "
                               f"that repeats every cycle for schedule {self.schedule.name!r}")
-        rows = []
-        for e in np.flatnonzero(a):
-            k, t0, t1 = int(choice[e]), float(edges[e]), float(edges[e + 1])
+        rows: list[tuple[int, float, float]] = []
+        for el in np.flatnonzero(a):
+            k, t0, t1 = int(choice[el]), float(edges[el]), float(edges[el + 1])
             if rows and rows[-1][0] == k:
                 rows[-1] = (k, rows[-1][1], t1)
             else:
@@ -121,7 +125,7 @@ class Selector:
         return rows
 
     # ---------------------------------------------------------- validation
-    def _validate(self, pieces):
+    def _validate(self, pieces: list[tuple[float, float, FloatArray]]) -> list[tuple[float, float, FloatArray]]:
         T = self.period
         name = self.policy_name
         if not pieces:
@@ -157,36 +161,36 @@ class Selector:
         return out
 
     # -------------------------------------------------------------- queries
-    def weights(self, t):
+    def weights(self, t: ArrayLike) -> FloatArray:
         """Weight of each IMU at times ``t`` (s), shape (n, n_imu)."""
         tc = np.mod(np.asarray(t, dtype=float), self.period)
         j = np.clip(np.searchsorted(self._starts, tc, side="right") - 1, 0, len(self.pieces) - 1)
         return self._W[j]
 
-    def select(self, t):
+    def select(self, t: ArrayLike) -> NDArray[np.intp]:
         """Index of the IMU with the largest weight at times ``t``, (n,) int."""
         return np.argmax(self.weights(t), axis=1)
 
     @property
-    def is_selection(self):
+    def is_selection(self) -> bool:
         """True when every piece uses a single IMU."""
         return bool(np.all(np.max(self._W, axis=1) == 1.0))
 
-    def boundaries(self, t_a, t_b):
+    def boundaries(self, t_a: float, t_b: float) -> FloatArray:
         """Switch times of the selector in ``[t_a, t_b]``, s."""
         T = self.period
         out = [m * T + self._starts for m in range(int(np.floor(t_a / T)) - 1, int(np.floor(t_b / T)) + 2)]
         b = np.concatenate(out)
         return b[(b >= t_a) & (b <= t_b)]
 
-    def position_totals(self):
+    def position_totals(self) -> list[dict[str, float]]:
         """Weighted time each IMU is used at each stop label over one cycle.
 
         Returns
         -------
         list (one dict per IMU) of {label: seconds}
         """
-        out = [dict() for _ in range(self.n_imu)]
+        out: list[dict[str, float]] = [dict() for _ in range(self.n_imu)]
         for a, b, w in self.pieces:
             edges = np.unique(np.concatenate([[a, b]] + [tl.boundaries(a, b) for tl in self.timelines]))
             for lo, hi in zip(edges[:-1], edges[1:]):

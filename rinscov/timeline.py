@@ -13,10 +13,13 @@ quadratic polynomial of time (acceleration, constant rate, deceleration):
 """
 import math
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 from scipy.special import fresnel
 
+from .checks import FloatArray
 from .frames import rodrigues_split, rotation
 from .schemes import Rotate, Scheme, SchemeError, unit_axis
 
@@ -40,7 +43,7 @@ class Moments:
     theta_b: float
 
 
-def _trig_moments(k, theta_s, w, alpha, sa, sb):
+def _trig_moments(k: int, theta_s: float, w: float, alpha: float, sa: float, sb: float) -> tuple[float, float]:
     """``(int cos(k theta), int sin(k theta))`` over s in [sa, sb] for
     ``theta = theta_s + w s + alpha s^2 / 2``; exact (Fresnel when alpha != 0)."""
     d = sb - sa
@@ -76,7 +79,7 @@ class Timeline:
         cycles.
     """
 
-    def __init__(self, scheme: Scheme, lag=0.0):
+    def __init__(self, scheme: Scheme, lag: float = 0.0) -> None:
         if not scheme.resolved:
             raise SchemeError(f"scheme {scheme.name!r}: dwells {scheme.symbols} are not derived yet")
         self.scheme = scheme
@@ -133,12 +136,13 @@ class Timeline:
             raise SchemeError(f"scheme {scheme.name!r} is declared closed but its cycle does not "
                               f"return the mount to its start (max |C_end - I| = {self.closure_error:.3g})")
 
-    def _set_piece(self, k, j, start, length, theta, rate, acc):
+    def _set_piece(self, k: int, j: int, start: float, length: float, theta: float, rate: float,
+                   acc: float) -> None:
         self.p_start[k, j], self.p_len[k, j] = start, length
         self.p_theta[k, j], self.p_rate[k, j], self.p_acc[k, j] = theta, rate, acc
 
     # ------------------------------------------------------------------ lookup
-    def locate(self, t):
+    def locate(self, t: ArrayLike) -> tuple[NDArray[np.int64], NDArray[np.intp], FloatArray]:
         """Cycle index, segment index and local time inside the segment.
 
         Parameters
@@ -164,7 +168,7 @@ class Timeline:
         tau = tc - self.starts[k]
         return n.astype(np.int64), k, tau
 
-    def _angle_rate(self, k, tau):
+    def _angle_rate(self, k: NDArray[np.intp], tau: FloatArray) -> tuple[FloatArray, FloatArray]:
         j = ((tau >= self.p_start[k, 1]) & (self.p_len[k, 1] > 0)).astype(int)
         j = np.where((tau >= self.p_start[k, 2]) & (self.p_len[k, 2] > 0), 2, j)
         s = tau - self.p_start[k, j]
@@ -172,12 +176,12 @@ class Timeline:
         w = self.p_rate[k, j]
         return self.p_theta[k, j] + w * s + 0.5 * a * s * s, w + a * s
 
-    def theta(self, t):
+    def theta(self, t: ArrayLike) -> FloatArray:
         """Angle turned since the start of the current segment, rad, (n,)."""
         _, k, tau = self.locate(t)
         return self._angle_rate(k, tau)[0]
 
-    def _cycle_factor(self, n):
+    def _cycle_factor(self, n: NDArray[np.integer]) -> dict[int, FloatArray] | None:
         # An open cycle repeats as C(t + nT) = C_end^n C(t) for axes fixed in
         # p and C(t) C_end^n for axes fixed in b; mixed frames have no such law.
         if self.closes:
@@ -189,7 +193,7 @@ class Timeline:
         return {int(m): np.linalg.matrix_power(self.C_end if m >= 0 else self.C_end.T, abs(int(m)))
                 for m in uniq}
 
-    def C_bp(self, t):
+    def C_bp(self, t: ArrayLike) -> FloatArray:
         """Mount DCM ``C_bp(t)``, shape (n, 3, 3) (or (3, 3) for scalar t)."""
         t_arr = np.asarray(t, dtype=float)
         n, k, tau = self.locate(np.atleast_1d(t_arr))
@@ -201,7 +205,7 @@ class Timeline:
             C = F @ C if self._frame == "p" else C @ F
         return C[0] if t_arr.ndim == 0 else C
 
-    def omega_bp_p(self, t):
+    def omega_bp_p(self, t: ArrayLike) -> FloatArray:
         """Mount rate relative to the body, resolved in p, rad/s, (n, 3)."""
         t_arr = np.asarray(t, dtype=float)
         n, k, tau = self.locate(np.atleast_1d(t_arr))
@@ -213,20 +217,20 @@ class Timeline:
             w = np.einsum("nji,nj->ni", F, w)
         return w[0] if t_arr.ndim == 0 else w
 
-    def is_stopped(self, t):
+    def is_stopped(self, t: ArrayLike) -> NDArray[np.bool_]:
         """True where the mount is at rest relative to the body, (n,) bool."""
         _, k, _ = self.locate(np.atleast_1d(np.asarray(t, dtype=float)))
         return ~self.moving[k]
 
-    def segment_index(self, t):
+    def segment_index(self, t: ArrayLike) -> NDArray[np.intp]:
         """Segment index at each time, (n,) int."""
         return self.locate(np.atleast_1d(np.asarray(t, dtype=float)))[1]
 
-    def label(self, t):
+    def label(self, t: ArrayLike) -> list[str]:
         """Segment label at each time, list of str."""
         return [self.labels[k] for k in self.segment_index(t)]
 
-    def mount_angle(self, t, axis="z"):
+    def mount_angle(self, t: ArrayLike, axis: str = "z") -> FloatArray:
         """Cumulative signed angle of the rotations about one body axis since
         the cycle start, rad, (n,); only meaningful for single-axis schemes."""
         u = unit_axis(axis)
@@ -240,7 +244,7 @@ class Timeline:
             for s in self.scheme.segments])[k], 0.0)
         return before[k] + own
 
-    def boundaries(self, t_a, t_b):
+    def boundaries(self, t_a: float, t_b: float) -> FloatArray:
         """Sorted segment boundary times in ``[t_a, t_b]``, s (exact)."""
         n0 = math.floor((t_a - self.lag) / self.period) - 1
         n1 = math.floor((t_b - self.lag) / self.period) + 1
@@ -252,7 +256,7 @@ class Timeline:
         return b[(b >= t_a) & (b <= t_b)]
 
     # ------------------------------------------------------------ integrals
-    def chunks(self, t_a, t_b):
+    def chunks(self, t_a: float, t_b: float) -> list[tuple[int, int, float, float]]:
         """Split ``[t_a, t_b]`` at segment boundaries.
 
         Worked out in cycle-local time, so that a lag that is not a binary
@@ -277,7 +281,7 @@ class Timeline:
                                 float(min(b - self.starts[k], self.durations[k]))))
         return out
 
-    def moments(self, k, tau_a, tau_b):
+    def moments(self, k: int, tau_a: float, tau_b: float) -> Moments:
         """Closed-form :class:`Moments` of segment ``k`` over ``[tau_a, tau_b]``."""
         m = np.zeros(5)
         for j in range(3):
@@ -294,9 +298,9 @@ class Timeline:
         if tau_b >= self.durations[k]:
             s = self.scheme.segments[k]
             th_b = np.array([s.angle if isinstance(s, Rotate) else 0.0])
-        return Moments(*m, float(th_a[0]), float(th_b[0]))
+        return Moments(m[0], m[1], m[2], m[3], m[4], float(th_a[0]), float(th_b[0]))
 
-    def integral_C_bp(self, t_a, t_b):
+    def integral_C_bp(self, t_a: float, t_b: float) -> FloatArray:
         """Closed-form ``int C_bp dt`` over ``[t_a, t_b]``, s, shape (3, 3)."""
         out = np.zeros((3, 3))
         for n, k, ta, tb in self.chunks(t_a, t_b):
@@ -306,21 +310,22 @@ class Timeline:
             out += L @ C0 @ (P * m.m0 + Q * m.c1 + S * m.s1) @ R
         return out
 
-    def split(self, k):
+    def split(self, k: int) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """``(C0, P, Q, S)`` of segment ``k``: ``C_bp = C0 (P + cos Q + sin S)``."""
         P, Q, S = rodrigues_split(self.u_p[k])
         return self.C0[k], P, Q, S
 
-    def start_matrix(self, n, k):
+    def start_matrix(self, n: int, k: int) -> tuple[FloatArray, FloatArray]:
         """``(L, R)`` with ``C_bp = L C0[k] R(u_p, theta) R`` in cycle ``n``
         (identity for closed schemes)."""
         if self.closes or n == 0:
             return np.eye(3), np.eye(3)
-        F = self._cycle_factor(np.array([n]))[n]
+        # an open cycle (closed ones returned above) has its factors
+        F = cast(dict[int, FloatArray], self._cycle_factor(np.array([n])))[n]
         return (F, np.eye(3)) if self._frame == "p" else (np.eye(3), F)
 
 
-def _rot_many(u, theta):
+def _rot_many(u: FloatArray, theta: FloatArray) -> FloatArray:
     """R(u_i, theta_i) for rows of ``u`` (n, 3) and ``theta`` (n,)."""
     c = np.cos(theta)[:, None, None]
     s = np.sin(theta)[:, None, None]
