@@ -59,17 +59,22 @@ separation.
 """
 import math
 import warnings
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any, TypeAlias, cast
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.integrate import IntegrationWarning, quad
 from scipy.optimize import brentq
 
+from .checks import FloatArray
 from .earth import DEG, DEG_PER_H, gravity_n, omega_ie_n
 from .errors import RinscovError
-from .imu import PARAMETERS, SensorErrors
+from .fusion import Selector
+from .imu import PARAMETERS, ImuErrors, SensorErrors
 from .schemes import Rotate, Scheme, SchemeError, Stop
-from .timeline import Timeline
+from .timeline import Moments, Timeline
 
 TERMS = tuple(f"{s}_{p}" for s in ("gyro", "accel") for p in PARAMETERS)
 COMPONENTS = {"all": (0, 1, 2), "horizontal": (0, 1), "vertical": (2,)}
@@ -86,12 +91,17 @@ ACCEL_STEP_RAD = 0.02      # sampling step of the sign search on accelerating pi
 ACCEL_MIN_SAMPLES = 64
 QUAD_EPSABS = 1e-16   # quad's absolute target per unit of input amplitude and of time
 
+InputKey: TypeAlias = tuple[str, int | None]
+"""Key of an input magnitude integral: ``(sensor, j)``, or ``("bias", None)``
+for the unit bias input."""
+_Channels: TypeAlias = tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]
+
 
 class ModulationError(RinscovError):
     """A modulation integral asked of terms, modes or places that do not exist."""
 
 
-def parse_claim(text):
+def parse_claim(text: str) -> tuple[str, tuple[int, ...]]:
     """``"gyro_bias_x@horizontal"`` -> ``("gyro_bias_x", (0, 1))``.
 
     Parameters
@@ -123,10 +133,10 @@ class Term:
     sensor: str
     kind: str
     axis: int
-    input: int
+    input: int | None
 
 
-def term_info(name):
+def term_info(name: str) -> Term:
     """:class:`Term` of a term name; unknown names raise ``ValueError``."""
     if name not in TERMS:
         raise ModulationError(f"unknown error term {name!r}; terms are {', '.join(TERMS)}")
@@ -142,12 +152,12 @@ def term_info(name):
 
 
 # ------------------------------------------------------------------ inputs
-def _check_mode(mode):
+def _check_mode(mode: str) -> None:
     if mode not in MODES:
         raise ModulationError(f"unknown mode {mode!r}; modes are {', '.join(MODES)}")
 
 
-def _check_C_nb(C_nb):
+def _check_C_nb(C_nb: ArrayLike | None) -> FloatArray:
     if C_nb is None:
         return np.eye(3)
     C = np.asarray(C_nb, dtype=float)
@@ -158,14 +168,14 @@ def _check_C_nb(C_nb):
     return C
 
 
-def _check_lat(lat):
+def _check_lat(lat: float) -> float:
     lat = float(lat)
     if not (math.isfinite(lat) and abs(lat) <= 0.5 * math.pi + 1e-12):
         raise ModulationError(f"latitude must be in [-pi/2, pi/2] rad, got {lat!r}")
     return lat
 
 
-def vehicle_input_b(sensor, lat, C_nb=None):
+def vehicle_input_b(sensor: str, lat: float, C_nb: ArrayLike | None = None) -> FloatArray:
     """The vehicle's own input to a triad at rest, in b: ``C_bn omega_ie_n``
     (rad/s) for ``"gyro"``, ``C_bn f_n`` with ``f_n = -g_n = [0, 0, g]``
     (m/s^2) for ``"accel"``; shape (3,).
@@ -183,7 +193,7 @@ def vehicle_input_b(sensor, lat, C_nb=None):
     return C_nb.T @ v_n
 
 
-def _inputs(lat, C_nb, mode):
+def _inputs(lat: float, C_nb: ArrayLike | None, mode: str) -> dict[str, tuple[FloatArray, bool]]:
     """Per sensor: (vehicle input in b, whether the mount rate enters)."""
     out = {}
     for s in SENSORS:
@@ -192,7 +202,7 @@ def _inputs(lat, C_nb, mode):
     return out
 
 
-def _as_timeline(obj):
+def _as_timeline(obj: Timeline | Scheme) -> Timeline:
     if isinstance(obj, Timeline):
         return obj
     if isinstance(obj, Scheme):
@@ -200,7 +210,7 @@ def _as_timeline(obj):
     raise TypeError(f"expected a Timeline or a Scheme, got {type(obj).__name__}")
 
 
-def _interval(tl, t_a, t_b):
+def _interval(tl: Timeline, t_a: float | None, t_b: float | None) -> tuple[float, float]:
     t_a = tl.lag if t_a is None else float(t_a)
     t_b = t_a + tl.period if t_b is None else float(t_b)
     if not (math.isfinite(t_a) and math.isfinite(t_b)) or t_b < t_a:
@@ -208,13 +218,13 @@ def _interval(tl, t_a, t_b):
     return t_a, t_b
 
 
-def _parse_terms(terms):
+def _parse_terms(terms: Iterable[str]) -> list[Term]:
     terms = tuple(terms)
     return [term_info(t) for t in terms]
 
 
 # ------------------------------------------------------------ closed form
-def _piece_state(tl, k, tau):
+def _piece_state(tl: Timeline, k: int, tau: float) -> tuple[float, float]:
     """(theta, theta_dot) of segment k at local time tau (scalar)."""
     j = 1 if (tau >= tl.p_start[k, 1] and tl.p_len[k, 1] > 0) else 0
     if tau >= tl.p_start[k, 2] and tl.p_len[k, 2] > 0:
@@ -224,7 +234,7 @@ def _piece_state(tl, k, tau):
     return tl.p_theta[k, j] + w * s + 0.5 * a * s * s, w + a * s
 
 
-def _roots(tl, k, ta, tb, A, B, C, U):
+def _roots(tl: Timeline, k: int, ta: float, tb: float, A: float, B: float, C: float, U: float) -> list[float]:
     """Local times in [ta, tb] where ``x = A + B cos th + C sin th + U th_dot``
     may change sign inside segment k.
 
@@ -261,7 +271,7 @@ def _roots(tl, k, ta, tb, A, B, C, U):
                     tau = ps + (r + 2.0 * math.pi * m - th0) / w
                     out.append(min(max(tau, lo), hi))
         else:
-            def f(tau):
+            def f(tau: float | FloatArray) -> Any:
                 s = tau - ps
                 th, thd = th0 + w * s + 0.5 * acc * s * s, w + acc * s
                 return A + B * np.cos(th) + C * np.sin(th) + U * thd
@@ -276,7 +286,7 @@ def _roots(tl, k, ta, tb, A, B, C, U):
     return sorted(t for t in out if ta < t < tb)
 
 
-def segment_chunks(tl, t_a, t_b):
+def segment_chunks(tl: Timeline, t_a: float, t_b: float) -> list[tuple[int, int, float, float]]:
     """``[t_a, t_b]`` (s) cut at the segment boundaries of a timeline
     (:meth:`rinscov.timeline.Timeline.chunks`).
 
@@ -298,12 +308,12 @@ class _Coeffs:
     """Coefficients of one chunk: ``C_bp = G R H``, inputs
     ``x = A + B cos + C sin + U theta_dot`` per sensor."""
 
-    def __init__(self, tl, n, k, inputs):
+    def __init__(self, tl: Timeline, n: int, k: int, inputs: Mapping[str, tuple[FloatArray, bool]]) -> None:
         C0, self.P, self.Q, self.S = tl.split(k)
         L, self.H = tl.start_matrix(n, k)
         self.G = L @ C0
         u = tl.u_p[k] if tl.moving[k] else np.zeros(3)
-        self.x = {}
+        self.x: dict[str, _Channels] = {}
         for s, (v_b, rate_on) in inputs.items():
             a = self.G.T @ v_b
             self.x[s] = (a,
@@ -311,7 +321,7 @@ class _Coeffs:
                          self.H.T @ u if rate_on else np.zeros(3))
 
 
-def _rxr_a(cf, m, h, g, a):
+def _rxr_a(cf: _Coeffs, m: Moments, h: FloatArray, g: FloatArray, a: FloatArray) -> FloatArray:
     """``int R (h g^T) R^T dt @ a`` from the moments ``m``."""
     P, Q, S = cf.P, cf.Q, cf.S
     Ph, Qh, Sh = P @ h, Q @ h, S @ h
@@ -326,13 +336,13 @@ def _rxr_a(cf, m, h, g, a):
             + 0.5 * (Sh * gQa - Qh * gSa) * m.s2)
 
 
-def _rthd(cf, m):
+def _rthd(cf: _Coeffs, m: Moments) -> FloatArray:
     """``int R theta_dot dt`` (3, 3)."""
     return (cf.P * (m.theta_b - m.theta_a) + cf.Q * (math.sin(m.theta_b) - math.sin(m.theta_a))
             + cf.S * (math.cos(m.theta_a) - math.cos(m.theta_b)))
 
 
-def _linear(cf, m, sensor, i, j):
+def _linear(cf: _Coeffs, m: Moments, sensor: str, i: int, j: int) -> FloatArray:
     """``int C_bp e_i x_j dt`` over the moments ``m`` (3,)."""
     a, A, B, C, U = cf.x[sensor]
     h = cf.H[:, i]
@@ -342,24 +352,25 @@ def _linear(cf, m, sensor, i, j):
     return out
 
 
-def _x_at(tl, k, tau, coeffs):
+def _x_at(tl: Timeline, k: int, tau: float, coeffs: _Channels) -> FloatArray:
     th, thd = _piece_state(tl, k, tau)
     a, A, B, C, U = coeffs
     return A + B * math.cos(th) + C * math.sin(th) + U * thd
 
 
-def _x_integral(m, coeffs, j):
+def _x_integral(m: Moments, coeffs: _Channels, j: int) -> float:
     a, A, B, C, U = coeffs
     return A[j] * m.m0 + B[j] * m.c1 + C[j] * m.s1 + U[j] * (m.theta_b - m.theta_a)
 
 
-def _closed(tl, t_a, t_b, lat, C_nb, mode, terms):
+def _closed(tl: Timeline, t_a: float, t_b: float, lat: float, C_nb: ArrayLike | None, mode: str,
+            terms: Iterable[str]) -> tuple[dict[str, FloatArray], dict[InputKey, float]]:
     """Closed-form integrals and ``int |x_j| dt`` per (sensor, j)."""
     _check_mode(mode)
     parsed = _parse_terms(terms)
     inputs = _inputs(_check_lat(lat), C_nb, mode)
-    out = {t.name: np.zeros(3) for t in parsed}
-    absin = {(s, j): 0.0 for s in SENSORS for j in range(3)}
+    out: dict[str, FloatArray] = {t.name: np.zeros(3) for t in parsed}
+    absin: dict[InputKey, float] = {(s, j): 0.0 for s in SENSORS for j in range(3)}
     absin[("bias", None)] = 0.0
     for n, k, ta, tb in segment_chunks(tl, t_a, t_b):
         cf = _Coeffs(tl, n, k, inputs)
@@ -389,11 +400,13 @@ def _closed(tl, t_a, t_b, lat, C_nb, mode, terms):
                 for sg, mm in parts[(t.sensor, t.axis)]:
                     out[t.name] += sg * _linear(cf, mm, t.sensor, t.axis, t.axis)
             else:
-                out[t.name] += _linear(cf, m, t.sensor, t.axis, t.input)
+                out[t.name] += _linear(cf, m, t.sensor, t.axis, cast(int, t.input))   # biases have no input
     return out, absin
 
 
-def term_integrals(timeline, t_a=None, t_b=None, lat=0.0, C_nb=None, mode="rest", terms=TERMS):
+def term_integrals(timeline: Timeline | Scheme, t_a: float | None = None, t_b: float | None = None, lat: float = 0.0,
+                   C_nb: ArrayLike | None = None, mode: str = "rest",
+                   terms: Iterable[str] = TERMS) -> dict[str, FloatArray]:
     """Closed-form integrals ``int C_bp(t) d_p(t) dt`` per unit error.
 
     Parameters
@@ -422,7 +435,9 @@ def term_integrals(timeline, t_a=None, t_b=None, lat=0.0, C_nb=None, mode="rest"
     return _closed(tl, t_a, t_b, lat, C_nb, mode, terms)[0]
 
 
-def input_magnitude_integrals(timeline, t_a=None, t_b=None, lat=0.0, C_nb=None, mode="rest"):
+def input_magnitude_integrals(timeline: Timeline | Scheme, t_a: float | None = None, t_b: float | None = None,
+                              lat: float = 0.0, C_nb: ArrayLike | None = None,
+                              mode: str = "rest") -> dict[InputKey, float]:
     """``int |x_j(t)| dt`` of every input channel, closed form.
 
     Parameters
@@ -443,7 +458,8 @@ def input_magnitude_integrals(timeline, t_a=None, t_b=None, lat=0.0, C_nb=None, 
     return _closed(tl, t_a, t_b, lat, C_nb, mode, ())[1]
 
 
-def _weighted(selector, imu, lat, C_nb, mode, terms, n_cycles):
+def _weighted(selector: Selector, imu: int, lat: float, C_nb: ArrayLike | None, mode: str, terms: Sequence[str],
+              n_cycles: int) -> tuple[dict[str, FloatArray], dict[InputKey, float]]:
     if not 0 <= int(imu) < selector.n_imu:
         raise ModulationError(f"IMU index {imu} outside 0..{selector.n_imu - 1} (indices count from 0)")
     if int(n_cycles) != n_cycles or n_cycles < 1:
@@ -451,8 +467,8 @@ def _weighted(selector, imu, lat, C_nb, mode, terms, n_cycles):
     _check_mode(mode)
     tl = selector.timelines[int(imu)]
     T = selector.period
-    out = {t: np.zeros(3) for t in terms}
-    absin = {(s, j): 0.0 for s in SENSORS for j in range(3)}
+    out: dict[str, FloatArray] = {t: np.zeros(3) for t in terms}
+    absin: dict[InputKey, float] = {(s, j): 0.0 for s in SENSORS for j in range(3)}
     absin[("bias", None)] = 0.0
     for c in range(int(n_cycles)):
         for a, b, w in selector.pieces:
@@ -467,7 +483,9 @@ def _weighted(selector, imu, lat, C_nb, mode, terms, n_cycles):
     return out, absin
 
 
-def integrals_and_magnitudes(timeline, t_a=None, t_b=None, lat=0.0, C_nb=None, mode="rest", terms=TERMS):
+def integrals_and_magnitudes(timeline: Timeline | Scheme, t_a: float | None = None, t_b: float | None = None,
+                             lat: float = 0.0, C_nb: ArrayLike | None = None, mode: str = "rest",
+                             terms: Iterable[str] = TERMS) -> tuple[dict[str, FloatArray], dict[InputKey, float]]:
     """:func:`term_integrals` and :func:`input_magnitude_integrals` in one
     pass (what :func:`residual` needs).
 
@@ -487,8 +505,9 @@ def integrals_and_magnitudes(timeline, t_a=None, t_b=None, lat=0.0, C_nb=None, m
     return _closed(tl, t_a, t_b, lat, C_nb, mode, tuple(terms))
 
 
-def weighted_integrals_and_magnitudes(selector, imu, lat=0.0, C_nb=None, mode="rest", terms=TERMS,
-                                      n_cycles=1):
+def weighted_integrals_and_magnitudes(
+        selector: Selector, imu: int, lat: float = 0.0, C_nb: ArrayLike | None = None, mode: str = "rest",
+        terms: Iterable[str] = TERMS, n_cycles: int = 1) -> tuple[dict[str, FloatArray], dict[InputKey, float]]:
     """:func:`weighted_term_integrals` and the weighted input magnitudes
     ``sum w int |x_j| dt`` over the same pieces (for :func:`residual`).
 
@@ -511,7 +530,9 @@ def weighted_integrals_and_magnitudes(selector, imu, lat=0.0, C_nb=None, mode="r
     return _weighted(selector, imu, lat, C_nb, mode, terms, n_cycles)
 
 
-def weighted_term_integrals(selector, imu, lat=0.0, C_nb=None, mode="rest", terms=TERMS, n_cycles=1):
+def weighted_term_integrals(selector: Selector, imu: int, lat: float = 0.0, C_nb: ArrayLike | None = None,
+                            mode: str = "rest", terms: Iterable[str] = TERMS,
+                            n_cycles: int = 1) -> dict[str, FloatArray]:
     """Integrals over the data the fused navigation takes from one IMU.
 
     Sums ``w_imu * int C_bp d_p dt`` over the pieces of the selector where
@@ -537,7 +558,7 @@ def weighted_term_integrals(selector, imu, lat=0.0, C_nb=None, mode="rest", term
 
 
 # -------------------------------------------------------------- quadrature
-def _unit_errors(t):
+def _unit_errors(t: Term) -> SensorErrors:
     """A :class:`SensorErrors` holding one unit error term."""
     e = np.zeros(3)
     e[t.axis] = 1.0
@@ -552,7 +573,8 @@ def _unit_errors(t):
     return SensorErrors(misalignment=M)
 
 
-def _quadrature(tl, t_a, t_b, lat, C_nb, mode, terms, epsrel=1e-13):
+def _quadrature(tl: Timeline, t_a: float, t_b: float, lat: float, C_nb: ArrayLike | None, mode: str,
+                terms: Iterable[str], epsrel: float = 1e-13) -> tuple[dict[str, FloatArray], dict[InputKey, float]]:
     _check_mode(mode)
     parsed = _parse_terms(terms)
     lat = _check_lat(lat)
@@ -563,14 +585,14 @@ def _quadrature(tl, t_a, t_b, lat, C_nb, mode, terms, epsrel=1e-13):
     units = [_unit_errors(t) for t in parsed]
     zero = np.zeros(3)
 
-    def inputs(t):
+    def inputs(t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
         C = tl.C_bp(t)
         w = tl.omega_bp_p(t)
         xg = C.T @ v["gyro"] + (w if rate_on else zero)
         xa = C.T @ v["accel"]
         return C, xg, xa
 
-    def evaluate(t):
+    def evaluate(t: float) -> tuple[FloatArray, FloatArray]:
         C, xg, xa = inputs(t)
         rows = []
         for t_, u in zip(parsed, units):
@@ -601,11 +623,11 @@ def _quadrature(tl, t_a, t_b, lat, C_nb, mode, terms, epsrel=1e-13):
     edges = sorted(cuts)
     rate_max = max([s.profile[2] for s in segs if isinstance(s, Rotate)] + [0.0])
 
-    def channel(t, i):
+    def channel(t: float, i: int) -> float:
         _, xg, xa = inputs(t)
         return np.concatenate([xg, xa])[i]
 
-    fine = []
+    fine: list[tuple[float, float]] = []
     for lo, hi in zip(edges[:-1], edges[1:]):
         if hi <= lo:
             continue
@@ -638,16 +660,18 @@ def _quadrature(tl, t_a, t_b, lat, C_nb, mode, terms, epsrel=1e-13):
         warnings.simplefilter("ignore", IntegrationWarning)
         _quad_all(fine, evaluate, parsed, out, absin, scale_g, scale_a, epsrel)
     res = {t.name: out[r] for r, t in enumerate(parsed)}
-    ab = {(s, j): absin[3 * si + j] for si, s in enumerate(SENSORS) for j in range(3)}
+    ab: dict[InputKey, float] = {(s, j): absin[3 * si + j] for si, s in enumerate(SENSORS) for j in range(3)}
     ab[("bias", None)] = absin[6]
     return res, ab
 
 
-def _quad_all(fine, evaluate, parsed, out, absin, scale_g, scale_a, epsrel):
+def _quad_all(fine: Iterable[tuple[float, float]], evaluate: Callable[[float], tuple[FloatArray, FloatArray]],
+              parsed: Sequence[Term], out: FloatArray, absin: FloatArray, scale_g: float | np.floating,
+              scale_a: float | np.floating, epsrel: float) -> None:
     for lo, hi in fine:
-        cache = {}
+        cache: dict[float, tuple[FloatArray, FloatArray]] = {}
 
-        def f(t):
+        def f(t: float) -> tuple[FloatArray, FloatArray]:
             r = cache.get(t)
             if r is None:
                 r = cache[t] = evaluate(t)
@@ -666,7 +690,9 @@ def _quad_all(fine, evaluate, parsed, out, absin, scale_g, scale_a, epsrel):
             absin[c] += val
 
 
-def quadrature_integrals(timeline, t_a=None, t_b=None, lat=0.0, C_nb=None, mode="rest", terms=TERMS):
+def quadrature_integrals(timeline: Timeline | Scheme, t_a: float | None = None, t_b: float | None = None,
+                         lat: float = 0.0, C_nb: ArrayLike | None = None, mode: str = "rest",
+                         terms: Iterable[str] = TERMS) -> dict[str, FloatArray]:
     """The integrals of :func:`term_integrals` by adaptive quadrature.
 
     Independent of the closed form: ``C_bp(t)`` and ``omega_bp_p(t)`` are
@@ -693,7 +719,9 @@ def quadrature_integrals(timeline, t_a=None, t_b=None, lat=0.0, C_nb=None, mode=
     return _quadrature(tl, t_a, t_b, lat, C_nb, mode, terms)[0]
 
 
-def quadrature_input_magnitudes(timeline, t_a=None, t_b=None, lat=0.0, C_nb=None, mode="rest"):
+def quadrature_input_magnitudes(timeline: Timeline | Scheme, t_a: float | None = None, t_b: float | None = None,
+                                lat: float = 0.0, C_nb: ArrayLike | None = None,
+                                mode: str = "rest") -> dict[InputKey, float]:
     """:func:`input_magnitude_integrals` by quadrature.
 
     Parameters
@@ -713,7 +741,7 @@ def quadrature_input_magnitudes(timeline, t_a=None, t_b=None, lat=0.0, C_nb=None
 
 
 # ------------------------------------------------------------ drift, claims
-def equivalent_drift(integrals, period):
+def equivalent_drift(integrals: Mapping[str, ArrayLike], period: float) -> dict[str, FloatArray]:
     """Average rate of each integral over ``period`` (s): ``I / period``.
 
     Per unit error: rad/s per unit scale or misalignment (gyro), m/s^2 per
@@ -737,7 +765,7 @@ def equivalent_drift(integrals, period):
     return {t: np.asarray(v, dtype=float) / period for t, v in integrals.items()}
 
 
-def equivalent_drift_deg_h(integrals, period):
+def equivalent_drift_deg_h(integrals: Mapping[str, ArrayLike], period: float) -> dict[str, FloatArray]:
     """Gyro terms of :func:`equivalent_drift` in deg/h per unit error.
 
     For a scale factor or misalignment the unit error is 1 (dimensionless)
@@ -776,17 +804,17 @@ class ClaimResult:
     mode: str
     claim: str
     term: str
-    components: tuple
+    components: tuple[int, ...]
     residual: float
     tolerance: float
     passed: bool
 
 
-def _input_key(t):
+def _input_key(t: Term) -> InputKey:
     return ("bias", None) if t.kind == "bias" else (t.sensor, t.input)
 
 
-def residual(integral, components, absin, term):
+def residual(integral: ArrayLike, components: Iterable[int], absin: Mapping[InputKey, float], term: str) -> float:
     """Residual of one claim from a term's integral (3,) and the input
     magnitude integrals of :func:`input_magnitude_integrals`.
 
@@ -820,7 +848,7 @@ def residual(integral, components, absin, term):
     return float(np.linalg.norm(np.asarray(integral)[list(components)]) / denom)
 
 
-def check_claims(scheme, lat=CHECK_LAT, C_nb=None):
+def check_claims(scheme: Scheme, lat: float = CHECK_LAT, C_nb: ArrayLike | None = None) -> list[ClaimResult]:
     """Evaluate what a scheme declares it cancels (``scheme.cancels``).
 
     ``rest`` claims are checked with the full rest-mode input at latitude
@@ -879,15 +907,15 @@ class IntegralRow:
     """
     term: str
     mode: str
-    integral: np.ndarray
+    integral: FloatArray
     drift_up: float
-    drift_up_deg_h: float
-    error: np.ndarray = None
-    error_drift_up: float = None
-    error_drift_up_deg_h: float = None
+    drift_up_deg_h: float | None
+    error: FloatArray | None = None
+    error_drift_up: float | None = None
+    error_drift_up_deg_h: float | None = None
 
 
-def imu_value(imu, term):
+def imu_value(imu: ImuErrors, term: str) -> float:
     """The value of one term in an :class:`~rinscov.imu.ImuErrors`, SI."""
     t = term_info(term)
     sens = imu.gyro if t.sensor == "gyro" else imu.accel
@@ -896,7 +924,9 @@ def imu_value(imu, term):
     return float({"bias": sens.bias, "scale": sens.scale, "asym": sens.asym}[t.kind][t.axis])
 
 
-def integral_table(scheme_or_timeline, lat, imu=None, C_nb=None, modes=MODES, terms=TERMS):
+def integral_table(scheme_or_timeline: Scheme | Timeline, lat: float, imu: ImuErrors | None = None,
+                   C_nb: ArrayLike | None = None, modes: Iterable[str] = MODES,
+                   terms: Sequence[str] = TERMS) -> list[IntegralRow]:
     """Rows of cycle integrals for a CLI table.
 
     One row per term and mode in which the term is excited (biases in
@@ -930,7 +960,7 @@ def integral_table(scheme_or_timeline, lat, imu=None, C_nb=None, modes=MODES, te
             I = ints[term]
             up = float((C @ I)[2]) / T
             up_dh = None if t.sensor == "accel" else (up if t.kind == "bias" else up / DEG_PER_H)
-            kw = {}
+            kw: dict[str, Any] = {}
             if imu is not None:
                 val = imu_value(imu, term)
                 err = I * val
@@ -942,7 +972,7 @@ def integral_table(scheme_or_timeline, lat, imu=None, C_nb=None, modes=MODES, te
 
 
 # ------------------------------------------------------------------ dwells
-def derive_dwells(scheme: Scheme, null):
+def derive_dwells(scheme: Scheme, null: Sequence[str]) -> dict[str, float]:
     """Dwell times that null the cycle integral of constant-bias terms.
 
     The bias integral ``int C_bp e_i dt`` is linear in the dwell times, so
@@ -978,15 +1008,15 @@ def derive_dwells(scheme: Scheme, null):
         block = tl.integral_C_bp(a, a + tl.durations[k])
         orig = scheme.segments[k]
         if isinstance(orig, Stop) and math.isnan(orig.duration):
-            coef[orig.symbol] += block
+            coef[cast(str, orig.symbol)] += block      # a stop without a duration has a symbol
         else:
             fixed += block
-    A, b = [], []
+    A_rows, b_rows = [], []
     for axis, comps in rows:
         for c in comps:
-            A.append([coef[s][c, axis] for s in syms])
-            b.append(-fixed[c, axis])
-    A, b = np.array(A), np.array(b)
+            A_rows.append([coef[s][c, axis] for s in syms])
+            b_rows.append(-fixed[c, axis])
+    A, b = np.array(A_rows), np.array(b_rows)
     x, *_ = np.linalg.lstsq(A, b, rcond=None)
     scale = max(1.0, float(np.max(np.abs(fixed))))
     resid = float(np.max(np.abs(A @ x - b))) if len(b) else 0.0
