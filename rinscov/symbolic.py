@@ -21,13 +21,16 @@ the scheme files in ``models/schemes`` and pairs each with the result the
 paper prints.
 """
 import math
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
+from typing import cast
 
 import sympy as sp
 
+from .fusion import Selector
 from .modulation import TERMS, segment_chunks, term_info
-from .schemes import Rotate, Scheme, SchemeError, Stop, unit_axis
+from .schemes import JointSchedule, Rotate, Scheme, SchemeError, Stop, unit_axis
 
 OMEGA = sp.Symbol("omega", positive=True)
 T_S = sp.Symbol("T_s", positive=True)
@@ -35,7 +38,7 @@ TIME = sp.Symbol("t", nonnegative=True)
 _AXIS = "xyz"
 
 
-def error_symbol(term):
+def error_symbol(term: str) -> sp.Symbol:
     """The paper's symbol of a term's error value (``gyro_asym_z`` ->
     ``k33_minus``, ``accel_mis_xy`` -> ``a12``, ``gyro_bias_x`` -> ``eps_x``)."""
     t = term_info(term)
@@ -47,10 +50,10 @@ def error_symbol(term):
         return sp.Symbol(f"{p}{i}{i}_plus", real=True)
     if t.kind == "asym":
         return sp.Symbol(f"{p}{i}{i}_minus", real=True)
-    return sp.Symbol(f"{p}{i}{t.input + 1}", real=True)
+    return sp.Symbol(f"{p}{i}{cast(int, t.input) + 1}", real=True)   # a misalignment has an input axis
 
 
-def bias_vector(sensor="gyro"):
+def bias_vector(sensor: str = "gyro") -> sp.Matrix:
     """``[eps_x, eps_y, eps_z]^T`` (or ``nabla``) as a sympy Matrix (3, 1).
 
     Parameters
@@ -62,7 +65,7 @@ def bias_vector(sensor="gyro"):
     return sp.Matrix([error_symbol(f"{sensor}_bias_{a}") for a in _AXIS])
 
 
-def _exact_angle(angle):
+def _exact_angle(angle: float) -> sp.Expr:
     """Exact rational multiple of pi for ``angle`` (rad)."""
     fr = Fraction(angle / math.pi).limit_denominator(100000)
     if abs(float(fr) * math.pi - angle) > 1e-9 * max(1.0, abs(angle)):
@@ -70,14 +73,14 @@ def _exact_angle(angle):
     return sp.Rational(fr.numerator, fr.denominator) * sp.pi
 
 
-def _rotation(u, phi):
+def _rotation(u: sp.Matrix, phi: sp.Expr) -> sp.Matrix:
     """Exact ``R(u, phi) = u u^T + cos phi (I - u u^T) + sin phi [u x]``."""
     P = u * u.T
     S = sp.Matrix([[0, -u[2], u[1]], [u[2], 0, -u[0]], [-u[1], u[0], 0]])
     return P + sp.cos(phi) * (sp.eye(3) - P) + sp.sin(phi) * S
 
 
-def _split(u):
+def _split(u: sp.Matrix) -> tuple[sp.Matrix, sp.Matrix, sp.Matrix]:
     P = u * u.T
     return P, sp.eye(3) - P, sp.Matrix([[0, -u[2], u[1]], [u[2], 0, -u[0]], [-u[1], u[0], 0]])
 
@@ -103,18 +106,19 @@ class SymbolicSegment:
     C0: sp.Matrix
     u_p: sp.Matrix
     angle: sp.Expr
-    rate: sp.Expr
+    rate: sp.Expr | None
     duration: sp.Expr
 
 
-def _match(value, table):
+def _match(value: float, table: Mapping[float, sp.Expr]) -> sp.Expr | None:
     for key, expr in table.items():
         if abs(key - value) <= 1e-9 * max(1.0, abs(value)):
             return expr
     return None
 
 
-def symbolize(scheme, rates=None, stops=None):
+def symbolize(scheme: Scheme, rates: Mapping[float, sp.Expr] | None = None,
+              stops: Mapping[float, sp.Expr] | None = None) -> list[SymbolicSegment]:
     """Exact symbolic segments of a scheme.
 
     Parameters
@@ -134,19 +138,20 @@ def symbolize(scheme, rates=None, stops=None):
     if not isinstance(scheme, Scheme):
         raise TypeError(f"expected a Scheme, got {type(scheme).__name__}")
     rot = [s for s in scheme.segments if isinstance(s, Rotate)]
+    s: Rotate | Stop
     for s in rot:
         if math.isfinite(s.accel):
             raise SchemeError(f"scheme {scheme.name!r}: symbolic integrals need constant-rate rotations; "
                               f"segment {s.label!r} accelerates at {s.accel} rad/s^2")
     rates = dict(rates or {})
-    distinct = []
+    distinct: list[float] = []
     for s in rot:
         if _match(s.rate, rates) is None and all(abs(s.rate - r) > 1e-9 * r for r in distinct):
             distinct.append(s.rate)
     for i, r in enumerate(distinct):
         rates[r] = OMEGA if len(distinct) == 1 else sp.Symbol(f"omega_{i + 1}", positive=True)
     given = dict(stops or {})
-    unnamed = []
+    unnamed: list[float] = []
     for s in scheme.segments:
         if isinstance(s, Stop) and _match(s.duration, given) is None and not s.symbol:
             if all(abs(s.duration - d) > 1e-9 * d for d in unnamed):
@@ -171,7 +176,7 @@ def symbolize(scheme, rates=None, stops=None):
     return out
 
 
-def _rotation_integral(seg):
+def _rotation_integral(seg: SymbolicSegment) -> sp.Matrix:
     """``int_0^D R(u_p, sign * omega t) dt`` over a rotation segment, (3, 3)."""
     sg = sp.sign(seg.angle)
     D = seg.duration
@@ -181,7 +186,7 @@ def _rotation_integral(seg):
     return P * D + Q * Ic + S * Is
 
 
-def bias_matrix(segments, which="all"):
+def bias_matrix(segments: Iterable[SymbolicSegment], which: str = "all") -> sp.Matrix:
     """``int C_bp dt`` over the selected segments, (3, 3), s.
 
     Column ``i`` times the bias ``eps_i`` is the attitude error that bias
@@ -203,7 +208,7 @@ def bias_matrix(segments, which="all"):
     return sp.simplify(M)
 
 
-def _error_matrix(sensor, terms, omega_p):
+def _error_matrix(sensor: str, terms: Iterable[str], omega_p: sp.Matrix) -> sp.Matrix:
     """``dK + dA`` restricted to ``terms`` for a constant input ``omega_p``."""
     M = sp.zeros(3, 3)
     for term in terms:
@@ -220,7 +225,7 @@ def _error_matrix(sensor, terms, omega_p):
     return M
 
 
-def coupling_vector(segments, terms=None):
+def coupling_vector(segments: Iterable[SymbolicSegment], terms: Iterable[str] | None = None) -> sp.Matrix:
     """``int C_bp (dK_g + dA_g) omega_bp_p dt`` over one cycle, (3, 1), rad
     (paper eq. 15 integrated, eq. 18 for the 6-position scheme).
 
@@ -242,7 +247,7 @@ def coupling_vector(segments, terms=None):
     return sp.simplify(v)
 
 
-def period(segments):
+def period(segments: Iterable[SymbolicSegment]) -> sp.Expr:
     """Cycle duration as a sympy expression, s.
 
     Parameters
@@ -253,7 +258,8 @@ def period(segments):
     return sp.simplify(sum((seg.duration for seg in segments), sp.Integer(0)))
 
 
-def weighted_bias_matrix(selector, imu, segments=None):
+def weighted_bias_matrix(selector: Selector, imu: int,
+                         segments: Sequence[SymbolicSegment] | None = None) -> sp.Matrix:
     """``int C_bp dt`` over the data the fusion takes from IMU ``imu``
     (0-based) in one cycle, weight included, (3, 3), s (paper eqs. 21-22).
 
@@ -291,7 +297,7 @@ def weighted_bias_matrix(selector, imu, segments=None):
     return sp.simplify(M)
 
 
-def symbolic_table(scheme):
+def symbolic_table(scheme: Scheme) -> dict[str, sp.Matrix]:
     """Cycle integrals of a scheme in the paper's symbols.
 
     Returns
@@ -315,7 +321,7 @@ def symbolic_table(scheme):
     return out
 
 
-def paper_equations(cont, six, joint):
+def paper_equations(cont: Scheme, six: Scheme, joint: JointSchedule) -> list[tuple[int, str, sp.Matrix, sp.Matrix]]:
     """The paper's closed-form results recomputed from its schemes.
 
     Parameters
@@ -333,7 +339,6 @@ def paper_equations(cont, six, joint):
     list of (eq_number, description, computed, printed): ``computed`` the
     sympy Matrix (3, 1) rinscov derives, ``printed`` the paper's result.
     """
-    from .fusion import Selector
     eps = bias_vector("gyro")
     ex, ey, ez = eps
     w = OMEGA
