@@ -7,6 +7,8 @@ oscillation), the same mounts and fusion policy and the same ``fixed``
 linear model only and is refused (:meth:`TruthConfig.from_scenario`).
 """
 import math
+from collections.abc import Callable
+from typing import Any
 
 from .scenario import Scenario, ScenarioError
 from .truth.config import TruthConfig
@@ -14,8 +16,8 @@ from .truth.config import TruthConfig
 DEFAULT_RATE_HZ = 100.0
 
 
-def config_from_scenario(sc: Scenario, sample_rate=None, noise=True, seed=0, duration=None,
-                         output_interval=None):
+def config_from_scenario(sc: Scenario, sample_rate: float | None = None, noise: bool = True, seed: int = 0,
+                         duration: float | None = None, output_interval: float | None = None) -> TruthConfig:
     """The :class:`TruthConfig` of a scenario.
 
     Parameters
@@ -40,8 +42,9 @@ def config_from_scenario(sc: Scenario, sample_rate=None, noise=True, seed=0, dur
                                      noise=noise)
 
 
-def truth_of_scenario(sc, sample_rate=10.0, noise=False, seed=0, duration=None, output_interval=None,
-                      progress=None):
+def truth_of_scenario(sc: Scenario, sample_rate: float = 10.0, noise: bool = False, seed: int = 0,
+                      duration: float | None = None, output_interval: float | None = None,
+                      progress: Callable[[int, int], object] | None = None) -> dict[str, Any]:
     """One truth run of a scenario as plain arrays.
 
     Parameters
