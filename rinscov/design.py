@@ -63,13 +63,19 @@ comparison policies (``paper``, ``hold``).
 """
 import math
 import warnings
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
+from types import ModuleType
+from typing import Any, TypeAlias, TypedDict, cast
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
-from .fusion import Selector, WeightedPolicy
+from .checks import FloatArray
+from .fusion import Policy, Selector, WeightedPolicy
+from .imu import ImuErrors
 from .modulation import parse_claim
-from .schemes import JointSchedule, Scheme, SchemeError, Stop
+from .schemes import FusionTable, JointSchedule, Scheme, SchemeError, Stop
 from .timeline import Timeline
 
 DEFAULT_NULL = ("gyro_bias_x@horizontal", "gyro_bias_y@horizontal")
@@ -78,18 +84,19 @@ FUSION_OBJECTIVES = ("noise", "ripple", "ripple_rms", "vertical")
 RESIDUAL_TOL = 1e-9          # relative to the cycle time: accepted constraint residual
 WEIGHT_ZERO = 1e-10          # weights below this are set to zero
 H = (0, 1)                   # horizontal body components
+_ClaimRow: TypeAlias = tuple[str, str, tuple[int, ...]]     # (claim, term, components)
 
 
 class DesignError(SchemeError):
     """A design request that cannot be met; the message says what and why."""
 
 
-def _cvxpy():
+def _cvxpy() -> ModuleType:
     import cvxpy as cp
     return cp
 
 
-def _solve(prob, solver=None):
+def _solve(prob: Any, solver: str | None = None) -> str:
     """Solve with ``solver`` or CLARABEL then SCS; return the solver's name."""
     cp = _cvxpy()
     order = [solver] if solver else ["CLARABEL", "SCS"]
@@ -112,7 +119,7 @@ def _solve(prob, solver=None):
     raise DesignError(f"no convex solver could solve the design problem ({last})")
 
 
-def _project(x, A, b, free_mask):
+def _project(x: FloatArray, A: FloatArray, b: FloatArray, free_mask: NDArray[np.bool_]) -> FloatArray:
     """Minimum-norm correction of ``x`` on the entries ``free_mask`` so that
     ``A x = b`` holds to round-off (solver output is accurate to ~1e-9)."""
     if A.size == 0 or not np.any(free_mask):
@@ -145,17 +152,17 @@ class DwellDesign:
     solver : str
     """
     scheme: Scheme
-    dwells: dict
+    dwells: dict[str, float]
     objective: str
     value: float
     period: float
     ripple: float
-    residuals: dict
+    residuals: dict[str, float]
     min_dwell: float
     max_dwell: float
     solver: str
 
-    def to_text(self):
+    def to_text(self) -> str:
         lines = [f"dwell design for scheme {self.scheme.name!r} (objective: {self.objective})"]
         for k, v in self.dwells.items():
             lines.append(f"  {k:<12s} = {v:.9g} s")
@@ -171,7 +178,7 @@ class DwellDesign:
         return "\n".join(lines)
 
 
-def _dwell_groups(scheme, free):
+def _dwell_groups(scheme: Scheme, free: str | Iterable[str] | None) -> list[tuple[str, list[int]]]:
     """Free dwell groups ``[(name, [segment indices])]`` and the fixed stops."""
     stops = [k for k, s in enumerate(scheme.segments) if isinstance(s, Stop)]
     if not stops:
@@ -185,14 +192,14 @@ def _dwell_groups(scheme, free):
         names = None
     else:
         names = [free] if isinstance(free, str) else list(free)
-        known = {scheme.segments[k].symbol for k in stops} - {None}
+        known = cast(set[str], {cast(Stop, scheme.segments[k]).symbol for k in stops} - {None})
         bad = [n for n in names if n not in known]
         if bad:
             raise DesignError(f"scheme {scheme.name!r} has no stop symbol(s) {bad}; "
                               f"its symbols are {sorted(known) or 'none'}")
-    groups = {}
+    groups: dict[str, list[int]] = {}
     for k in stops:
-        s = scheme.segments[k]
+        s = cast(Stop, scheme.segments[k])
         if names is None:
             key = s.symbol or f"{s.label or 'stop'}#{k + 1}"
         elif s.symbol in names:
@@ -205,7 +212,7 @@ def _dwell_groups(scheme, free):
     return list(groups.items())
 
 
-def _claim_rows(null):
+def _claim_rows(null: Iterable[str]) -> list[_ClaimRow]:
     """``[(claim, term, components)]`` of the claims to null."""
     rows = []
     for claim in null:
@@ -227,7 +234,9 @@ class _DwellModel:
     rate (:func:`rinscov.modulation.term_integrals` per segment).
     """
 
-    def __init__(self, scheme, groups, samples, terms=(), lat=0.0, C_nb=None, mode="rest"):
+    def __init__(self, scheme: Scheme, groups: Sequence[tuple[str, Sequence[int]]], samples: int,
+                 terms: Iterable[str] = (), lat: float = 0.0, C_nb: ArrayLike | None = None,
+                 mode: str = "rest") -> None:
         from .modulation import term_integrals
         self.scheme = scheme
         self.groups = groups
@@ -279,7 +288,7 @@ class _DwellModel:
         self.pts_a = np.array(pts_a)           # (P, 3, 3)
         self.pts_B = np.array(pts_B)           # (P, G, 3, 3)
 
-    def equalities(self, rows):
+    def equalities(self, rows: Iterable[_ClaimRow]) -> tuple[FloatArray, FloatArray, list[str]]:
         """``A d = b`` for the claimed components, and a label per row."""
         A, b, lab = [], [], []
         for claim, term, comps in rows:
@@ -289,12 +298,12 @@ class _DwellModel:
                 lab.append(claim)
         return np.array(A).reshape(len(b), len(self.groups)), np.array(b), lab
 
-    def running(self, axis, comp):
+    def running(self, axis: int, comp: int) -> tuple[FloatArray, FloatArray]:
         """Running integral at the sample points: ``a + B d``, (P,), (P, G)."""
         return self.pts_a[:, comp, axis], self.pts_B[:, :, comp, axis]
 
 
-def _dwell_ripple(model, d):
+def _dwell_ripple(model: _DwellModel, d: FloatArray) -> float:
     out = 0.0
     for axis in H:
         for comp in H:
@@ -304,9 +313,10 @@ def _dwell_ripple(model, d):
     return out
 
 
-def design_dwells(scheme: Scheme, null=DEFAULT_NULL, free=None, objective="cycle", min_dwell=None,
-                  max_dwell=math.inf, max_period=math.inf, lat=math.radians(45.0), C_nb=None, mode="rest",
-                  samples=64, solver=None):
+def design_dwells(scheme: Scheme, null: Iterable[str] = DEFAULT_NULL, free: str | Iterable[str] | None = None,
+                  objective: str = "cycle", min_dwell: float | None = None, max_dwell: float = math.inf,
+                  max_period: float = math.inf, lat: float = math.radians(45.0), C_nb: ArrayLike | None = None,
+                  mode: str = "rest", samples: int = 64, solver: str | None = None) -> DwellDesign:
     """Stop durations that null chosen cycle integrals and minimise a criterion.
 
     Parameters
@@ -419,15 +429,16 @@ def design_dwells(scheme: Scheme, null=DEFAULT_NULL, free=None, objective="cycle
                        min_dwell=float(min_dwell), max_dwell=float(max_dwell), solver=used)
 
 
-def _apply_dwells(scheme, groups, values):
+def _apply_dwells(scheme: Scheme, groups: Iterable[tuple[str, Sequence[int]]], values: Mapping[str, float]) -> Scheme:
     segs = list(scheme.segments)
     for name, ks in groups:
         for k in ks:
-            segs[k] = replace(segs[k], duration=float(values[name]))
+            segs[k] = replace(cast(Stop, segs[k]), duration=float(values[name]))     # groups hold stops
     return replace(scheme, segments=tuple(segs))
 
 
-def _dwell_diagnosis(scheme, names, rows, model, lo, hi, max_period):
+def _dwell_diagnosis(scheme: Scheme, names: Sequence[str], rows: Sequence[_ClaimRow],
+                     model: _DwellModel, lo: float, hi: float, max_period: float) -> str:
     """A message that says which claims cannot be nulled, and why."""
     cp = _cvxpy()
     bounds = f"dwells {', '.join(names)} in [{lo:g}, {'inf' if math.isinf(hi) else f'{hi:g}'}] s"
@@ -471,13 +482,13 @@ class Intervals:
     stopped : (m, n_imu) bool.
     C : (m, n_imu, 3, 3) ``C_bp`` of each stopped IMU (zeros while moving).
     """
-    edges: np.ndarray
-    lengths: np.ndarray
-    stopped: np.ndarray
-    C: np.ndarray
+    edges: FloatArray
+    lengths: FloatArray
+    stopped: NDArray[np.bool_]
+    C: FloatArray
 
 
-def intervals(schedule: JointSchedule):
+def intervals(schedule: JointSchedule) -> Intervals:
     """:class:`Intervals` of ``schedule`` (exact boundaries)."""
     tls = [Timeline(s, lag) for s, lag in zip(schedule.schemes, schedule.lags)]
     T = schedule.period
@@ -493,20 +504,20 @@ def intervals(schedule: JointSchedule):
     return Intervals(edges=edges, lengths=np.diff(edges), stopped=stopped, C=C)
 
 
-def _sigma2(imus, n, sensor):
+def _sigma2(imus: Sequence[ImuErrors] | None, n: int, sensor: str) -> FloatArray:
     if imus is None:
         return np.ones(n)
     return np.array([float(np.sum(getattr(m, sensor).white ** 2)) for m in imus])
 
 
-def _bias_scale(imus, n, sensor):
+def _bias_scale(imus: Sequence[ImuErrors] | None, n: int, sensor: str) -> FloatArray:
     """|bias| per IMU and horizontal bias axis, (n, 2); ones without IMUs."""
     if imus is None:
         return np.ones((n, 2))
     return np.array([np.abs(getattr(m, sensor).bias[list(H)]) for m in imus])
 
 
-def _fusion_arrays(iv, imus, sensor):
+def _fusion_arrays(iv: Intervals, imus: Sequence[ImuErrors] | None, sensor: str) -> FloatArray:
     """Per (IMU, bias axis, component): the vector a_e with
     ``int_e w C_bp e_i dt = w_e a_e``, shape (n, 2, 2, m)."""
     m, n = iv.stopped.shape
@@ -518,7 +529,7 @@ def _fusion_arrays(iv, imus, sensor):
     return a
 
 
-def _ripple_terms(a, W, lengths, T, scale):
+def _ripple_terms(a: FloatArray, W: FloatArray, lengths: FloatArray, T: float, scale: FloatArray) -> FloatArray:
     """Running integrals about their cycle mean at the edges, (n, 2, 2, m+1),
     for numeric weights ``W`` (m, n)."""
     n = a.shape[0]
@@ -531,7 +542,19 @@ def _ripple_terms(a, W, lengths, T, scale):
     return out
 
 
-def fusion_criteria(schedule, weights, imus=None, sensor="gyro", iv=None):
+class FusionCriteria(TypedDict):
+    """The criteria of one set of fusion weights (:func:`fusion_criteria`;
+    units in the module docstring); ``vertical`` is None without IMUs and
+    ``residual`` is the largest |horizontal bias integral| per unit bias, s."""
+    noise: float
+    ripple: float
+    ripple_rms: float
+    vertical: float | None
+    residual: float
+
+
+def fusion_criteria(schedule: JointSchedule, weights: ArrayLike, imus: Sequence[ImuErrors] | None = None,
+                    sensor: str = "gyro", iv: Intervals | None = None) -> FusionCriteria:
     """Every fusion criterion and the constraint residual of elementary-interval
     weights ``weights`` (m, n_imu), evaluated in numpy.
 
@@ -576,7 +599,7 @@ def fusion_criteria(schedule, weights, imus=None, sensor="gyro", iv=None):
                 residual=residual)
 
 
-def policy_weights(schedule, policy, iv=None):
+def policy_weights(schedule: JointSchedule, policy: Policy, iv: Intervals | None = None) -> FloatArray:
     """Weights (m, n_imu) of a policy (name, FusionTable or WeightedPolicy) on
     the elementary intervals; the policy must be constant on each of them.
 
@@ -619,17 +642,17 @@ class FusionDesign:
     policy: WeightedPolicy
     objective: str
     value: float
-    criteria: dict
-    comparison: dict
-    edges: np.ndarray
-    weights: np.ndarray
+    criteria: FusionCriteria
+    comparison: dict[str, FusionCriteria]
+    edges: FloatArray
+    weights: FloatArray
     residual: float
     solver: str
     sensor: str = "gyro"
     with_imus: bool = False
-    extra: dict = field(default_factory=dict)
+    extra: dict[str, Any] = field(default_factory=dict)
 
-    def to_text(self):
+    def to_text(self) -> str:
         unit = {"noise": "rad^2/cycle" if self.sensor == "gyro" else "(m/s)^2/cycle",
                 "ripple": "rad" if self.with_imus else "s/unit bias",
                 "ripple_rms": "rad" if self.with_imus else "s/unit bias",
@@ -655,8 +678,9 @@ class FusionDesign:
         return "\n".join(lines)
 
 
-def design_fusion(schedule: JointSchedule, objective="noise", imus=None, sensor="gyro",
-                  compare=("paper", "hold"), name=None, solver=None):
+def design_fusion(schedule: JointSchedule, objective: str = "noise", imus: Sequence[ImuErrors] | None = None,
+                  sensor: str = "gyro", compare: Iterable[Policy] = ("paper", "hold"), name: str | None = None,
+                  solver: str | None = None) -> FusionDesign:
     """Optimal time-varying fusion weights for a joint schedule.
 
     Parameters
@@ -701,23 +725,23 @@ def design_fusion(schedule: JointSchedule, objective="noise", imus=None, sensor=
     moving = (~iv.stopped).astype(float)
     cons = [cp.sum(W, axis=1) == 1, cp.multiply(moving, W) == 0]
     # equality rows on vec(W) (row-major), for the diagnosis and the polish
-    A_eq, b_eq, lab = [], [], []
+    A_rows, b_rows, lab = [], [], []
     for k in range(n):
         for i in range(2):
             for j in range(2):
                 cons.append((a[k, i, j] / T) @ W[:, k] == 0)
                 row = np.zeros((m, n))
                 row[:, k] = a[k, i, j]
-                A_eq.append(row.ravel())
-                b_eq.append(0.0)
+                A_rows.append(row.ravel())
+                b_rows.append(0.0)
                 lab.append(k)
     for e in range(m):
         row = np.zeros((m, n))
         row[e] = 1.0
-        A_eq.append(row.ravel())
-        b_eq.append(1.0)
+        A_rows.append(row.ravel())
+        b_rows.append(1.0)
         lab.append(-1)
-    A_eq, b_eq = np.array(A_eq), np.array(b_eq)
+    A_eq, b_eq = np.array(A_rows), np.array(b_rows)
     noise = cp.sum(cp.multiply(iv.lengths[:, None] * s2[None, :], cp.square(W)))
     # running integrals about the cycle mean, at the edges
     L = np.tril(np.ones((m + 1, m)), -1)                 # r[j] = sum_{e<j} inc[e]
@@ -745,6 +769,7 @@ def design_fusion(schedule: JointSchedule, objective="noise", imus=None, sensor=
                 terms += [cp.multiply(w6, d0), cp.multiply(w6, d1), cp.multiply(w6, d0 + d1)]
         obj = cp.sum_squares(cp.hstack(terms))
     else:
+        imus = cast(Sequence[ImuErrors], imus)          # checked above: vertical needs them
         bz = np.array([[(iv.C[e, k] @ getattr(imus[k], sensor).bias)[2] for k in range(n)] for e in range(m)])
         bz = bz / (T * max(float(np.max(np.abs(bz))), 1e-300))
         obj = cp.abs(cp.sum(cp.multiply(iv.lengths[:, None] * bz, W)))
@@ -767,19 +792,20 @@ def design_fusion(schedule: JointSchedule, objective="noise", imus=None, sensor=
     if crit["residual"] > RESIDUAL_TOL * T:
         raise DesignError(f"fusion design: the weights leave a horizontal bias integral of "
                           f"{crit['residual']:.3g} s (accepted {RESIDUAL_TOL * T:.3g} s)")
-    comparison = {}
+    comparison: dict[str, FusionCriteria] = {}
     for p in compare:
         try:
             Wp = policy_weights(schedule, p, iv)
         except SchemeError:
             continue
         comparison[p if isinstance(p, str) else p.name] = fusion_criteria(schedule, Wp, imus, sensor, iv)
-    return FusionDesign(policy=pol, objective=objective, value=float(crit[objective]), criteria=crit,
+    value = cast(Mapping[str, float], crit)[objective]      # a number: vertical has IMUs (checked above)
+    return FusionDesign(policy=pol, objective=objective, value=float(value), criteria=crit,
                         comparison=comparison, edges=iv.edges, weights=Wv, residual=crit["residual"],
                         solver=used, sensor=sensor, with_imus=imus is not None)
 
 
-def _clean_weights(W, stopped, A_eq, b_eq):
+def _clean_weights(W: FloatArray, stopped: NDArray[np.bool_], A_eq: FloatArray, b_eq: FloatArray) -> FloatArray:
     """Exact zeros for moving IMUs and negligible weights, then a minimum-norm
     projection onto the equalities on the remaining support."""
     W = np.where(stopped & (W > WEIGHT_ZERO), W, 0.0)
@@ -790,8 +816,8 @@ def _clean_weights(W, stopped, A_eq, b_eq):
     return W
 
 
-def _merge_pieces(edges, W):
-    pieces = []
+def _merge_pieces(edges: FloatArray, W: FloatArray) -> tuple[tuple[float, float, tuple[float, ...]], ...]:
+    pieces: list[tuple[float, float, FloatArray]] = []
     for e in range(len(edges) - 1):
         w = W[e]
         if pieces and np.all(np.abs(pieces[-1][2] - w) <= 1e-12):
@@ -801,7 +827,7 @@ def _merge_pieces(edges, W):
     return tuple((a, b, tuple(float(x) for x in w)) for a, b, w in pieces)
 
 
-def _fusion_diagnosis(schedule, iv, a):
+def _fusion_diagnosis(schedule: JointSchedule, iv: Intervals, a: FloatArray) -> str:
     """Which IMU's horizontal bias integral cannot be modulated to zero."""
     cp = _cvxpy()
     m, n = iv.stopped.shape
@@ -823,7 +849,8 @@ def _fusion_diagnosis(schedule, iv, a):
 
 
 # ======================================================= position criterion
-def _propagate_policy(schedule, imus, policy, at, latitude, scenario_kw):
+def _propagate_policy(schedule: JointSchedule, imus: Iterable[ImuErrors], policy: FusionTable | WeightedPolicy,
+                      at: float, latitude: float, scenario_kw: Mapping[str, Any]) -> tuple[FloatArray, FloatArray]:
     from .linear.propagate import propagate_scenario
     from .scenario import Scenario
     sc = Scenario(name=f"{schedule.name}:{policy.name}", imus=tuple(imus), schedule=schedule, policy=policy,
@@ -832,7 +859,9 @@ def _propagate_policy(schedule, imus, policy, at, latitude, scenario_kw):
     return r.y[-1, :2].copy(), r.y_var[-1, :2].copy()
 
 
-def position_error(schedule, imus, policy, at=259200.0, latitude=math.radians(45.0), scenario_kw=None):
+def position_error(schedule: JointSchedule, imus: Iterable[ImuErrors], policy: Policy, at: float = 259200.0,
+                   latitude: float = math.radians(45.0),
+                   scenario_kw: Mapping[str, Any] | None = None) -> tuple[float, float]:
     """Horizontal position error of the fused navigation at time ``at`` (s)
     for a policy, from :func:`rinscov.linear.propagate.propagate_scenario` (static
     vehicle): ``(deterministic |dr_h|, sqrt(var_E + var_N))``, m.
@@ -877,10 +906,10 @@ class PositionDesign:
     at: float
     value: float
     predicted: float
-    errors: dict
+    errors: dict[str, tuple[float, float]]
     dimension: int
 
-    def to_text(self):
+    def to_text(self) -> str:
         lines = [f"fusion weights minimising the {self.measure} horizontal position error at "
                  f"{self.at / 3600:g} h ({self.dimension} free direction(s) of the weights)",
                  f"  {'policy':<32s} {'deterministic':>14s} {'1-sigma':>12s}"]
@@ -890,8 +919,10 @@ class PositionDesign:
         return "\n".join(lines)
 
 
-def design_fusion_position(schedule, imus, measure="sigma", at=259200.0, latitude=math.radians(45.0),
-                           compare=("paper", "hold"), scenario_kw=None, solver=None):
+def design_fusion_position(schedule: JointSchedule, imus: Sequence[ImuErrors], measure: str = "sigma",
+                           at: float = 259200.0, latitude: float = math.radians(45.0),
+                           compare: Iterable[Policy] = ("paper", "hold"), scenario_kw: Mapping[str, Any] | None = None,
+                           solver: str | None = None) -> PositionDesign:
     """Fusion weights that minimise the horizontal position error at ``at``.
 
     The admissible weights (non-negative, summing to one, zero while
@@ -945,13 +976,13 @@ def design_fusion_position(schedule, imus, measure="sigma", at=259200.0, latitud
     d = Nsp.shape[1]
     W0 = base.weights.ravel()[free]
 
-    def policy_of(z, name="trial"):
+    def policy_of(z: FloatArray, name: str = "trial") -> WeightedPolicy:
         w = np.zeros(m * n)
         w[free] = W0 + Nsp @ z
         W = _clean_weights(w.reshape(m, n), iv.stopped, np.zeros((0, m * n)), np.zeros(0))
         return WeightedPolicy(name, _merge_pieces(iv.edges, W))
 
-    def evaluate(z):
+    def evaluate(z: FloatArray) -> tuple[FloatArray, FloatArray]:
         return _propagate_policy(schedule, imus, policy_of(z), at, latitude, kw)
 
     y0, v0 = evaluate(np.zeros(d))

@@ -20,6 +20,7 @@ any other name is looked up among the schedule's tables; a
 """
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TypeAlias
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -36,7 +37,11 @@ class WeightedPolicy:
     """Explicit blend: ``pieces = ((t_start, t_end, weights), ...)`` tiling
     one cycle, weights (n_imu,) non-negative summing to one."""
     name: str
-    pieces: tuple[tuple[float, float, ArrayLike], ...]
+    pieces: tuple[tuple[float, float, Sequence[float] | FloatArray], ...]
+
+
+Policy: TypeAlias = str | FusionTable | WeightedPolicy
+"""A fusion policy: a rule or table name, an explicit table or a blend."""
 
 
 class Selector:
@@ -48,7 +53,7 @@ class Selector:
     policy : str, FusionTable or WeightedPolicy
     """
 
-    def __init__(self, schedule: JointSchedule, policy: str | FusionTable | WeightedPolicy = "paper") -> None:
+    def __init__(self, schedule: JointSchedule, policy: Policy = "paper") -> None:
         self.schedule = schedule
         self.timelines = tuple(Timeline(s, lag) for s, lag in zip(schedule.schemes, schedule.lags))
         self.n_imu = len(self.timelines)
