@@ -56,16 +56,21 @@ weighted by ``Selector.weights(t)[:, k]`` (the navigation uses the weighted
 sum of the IMUs' increments), its white noise by the weight squared.
 """
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TypeAlias, cast
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import solve_ivp
 
 from .. import earth
+from ..checks import FloatArray
 from ..errors import RinscovError
 from ..frames import skew
-from ..fusion import Selector
+from ..fusion import Policy, Selector
 from ..imu import OFF_DIAGONAL, PARAMETERS
+from ..scenario import Scenario
 from ..timeline import Timeline
 
 NAV_PSI = ("psi_E", "psi_N", "psi_U", "dv_E", "dv_N", "dv_U", "dr_E", "dr_N", "dr_U")
@@ -78,6 +83,8 @@ ENU), velocity (m/s, computed minus true components) and attitude phi (rad,
 relative to the true ENU frame), all computed minus true."""
 FORMULATIONS = ("psi", "phi")
 STRAPDOWN_PERIOD = 600.0
+Kinematics: TypeAlias = tuple[FloatArray, FloatArray, FloatArray, FloatArray]
+"""``(C_np, omega_ip_p, f_p, w)`` of :meth:`ErrorModel.kinematics`."""
 
 
 class ModelError(RinscovError):
@@ -98,11 +105,11 @@ class NoiseSource:
     kind: str
     imu: int
     sensor: str
-    states: tuple = ()
-    intensity: tuple = ()
+    states: tuple[int, ...] = ()
+    intensity: tuple[float, ...] = ()
 
 
-def _dradii(lat):
+def _dradii(lat: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Derivatives dR_M/dL and dR_N/dL of the WGS-84 radii, m/rad."""
     s, c = np.sin(lat), np.cos(lat)
     w = np.sqrt(1.0 - earth.E2 * s * s)
@@ -111,7 +118,7 @@ def _dradii(lat):
     return dRM, dRN
 
 
-def _dgravity(lat, h):
+def _dgravity(lat: FloatArray, h: float) -> tuple[FloatArray, FloatArray]:
     """Partial derivatives of normal gravity, (dg/dL in m/s^2/rad, dg/dh in 1/s^2)."""
     dl, dh = 1e-5, 1.0
     gL = (earth.gravity(lat + dl, h) - earth.gravity(lat - dl, h)) / (2 * dl)
@@ -123,17 +130,17 @@ class Trajectory:
     """Nominal trajectory: latitude, longitude (rad) and velocity along a rhumb
     line at constant height (see :mod:`rinscov.scenario`)."""
 
-    def __init__(self, scenario):
+    def __init__(self, scenario: Scenario) -> None:
         self.h = float(scenario.height)
         self.lat0 = float(scenario.latitude)
         self.lon0 = float(scenario.longitude)
         self.v_n = scenario.vehicle.v_n
         self.static = self.v_n[0] == 0.0 and self.v_n[1] == 0.0
-        self._sol = None
+        self._sol: Callable[[FloatArray], FloatArray] | None = None
         if not self.static:
             h, vE, vN = self.h, self.v_n[0], self.v_n[1]
 
-            def rhs(t, y):
+            def rhs(t: float, y: FloatArray) -> list[float]:
                 R_M, R_N = earth.radii(y[0], h)
                 return [vN / R_M, vE / (R_N * math.cos(y[0]))]
             T = scenario.duration * 1.05 + 10.0
@@ -146,7 +153,7 @@ class Trajectory:
             self._sol = sol.sol
             self._t_end = T
 
-    def latlon(self, t):
+    def latlon(self, t: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """(lat, lon) at times t, rad, two (n,) arrays."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         if self._sol is None:
@@ -157,7 +164,7 @@ class Trajectory:
         y = self._sol(t)
         return y[0], y[1]
 
-    def rates(self, t):
+    def rates(self, t: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
         """``omega_ie_n``, ``omega_en_n``, ``f_n`` at times t, each (n, 3)."""
         lat, _ = self.latlon(t)
         R_M, R_N = earth.radii(lat, self.h)
@@ -182,7 +189,7 @@ class ErrorModel:
     formulation : {"psi", "phi"}
     """
 
-    def __init__(self, scenario, formulation="psi"):
+    def __init__(self, scenario: Scenario, formulation: str = "psi") -> None:
         if formulation not in FORMULATIONS:
             raise ModelError(f"formulation must be one of {FORMULATIONS}, got {formulation!r}")
         self.scenario = scenario
@@ -191,8 +198,10 @@ class ErrorModel:
         self.vehicle = scenario.vehicle
         self.vertical = scenario.vertical
         sc = scenario
+        self.selector: Selector | None
+        self.timelines: tuple[Timeline | None, ...]
         if sc.kind == "joint":
-            self.selector = Selector(sc.schedule, sc.policy)
+            self.selector = Selector(sc.schedule, cast(Policy, sc.policy))
             self.timelines = self.selector.timelines
         elif sc.kind == "single":
             self.selector = None
@@ -203,11 +212,11 @@ class ErrorModel:
         self.n_imu = sc.n_imu
         nav = NAV_PSI if formulation == "psi" else NAV_PHI
         names = list(nav)
-        self.imu_layout = []
+        self.imu_layout: list[dict[str, slice | None]] = []
         decay, noises = [], []
         for k, imu in enumerate(sc.imus):
             tag = f"imu{k + 1}"
-            lay = {}
+            lay: dict[str, slice | None] = {}
             for sensor in ("gyro", "accel"):
                 lay[sensor] = slice(len(names), len(names) + 15)
                 names += [f"{tag}.{sensor}_{p}" for p in PARAMETERS]
@@ -235,11 +244,13 @@ class ErrorModel:
             for sensor, _label in (("gyro", "rrw"), ("accel", "arw_accel")):
                 se = getattr(imu, sensor)
                 if np.any(se.random_walk > 0):
-                    st = tuple(range(lay[sensor].start, lay[sensor].start + 3))
+                    start = cast(slice, lay[sensor]).start
+                    st = tuple(range(start, start + 3))
                     noises.append(NoiseSource(f"{tag}.{sensor}_random_walk", "sensor", k, sensor,
                                               st, tuple(se.random_walk**2)))
-                if lay[sensor + "_gm"] is not None:
-                    st = tuple(range(lay[sensor + "_gm"].start, lay[sensor + "_gm"].stop))
+                gm = lay[sensor + "_gm"]
+                if gm is not None:
+                    st = tuple(range(gm.start, gm.stop))
                     noises.append(NoiseSource(f"{tag}.{sensor}_bias_instability", "sensor", k, sensor, st,
                                               tuple(2.0 * se.bias_instability**2 / se.correlation_time)))
         self.noise_sources = tuple(noises)
@@ -250,24 +261,24 @@ class ErrorModel:
         self._F_static = self._F_nav_at(np.zeros(1))[0] if self.trajectory.static else None
 
     # ------------------------------------------------------------ geometry
-    def _geometry(self, lat):
+    def _geometry(self, lat: float) -> tuple[float, float]:
         R_M, R_N = earth.radii(lat, self.trajectory.h)
         return float(R_M), float(R_N)
 
-    def F_nav(self, t):
+    def F_nav(self, t: float) -> FloatArray:
         """Navigation block ``F_nav(t)`` (9, 9) at scalar time t, s."""
         if self._F_static is not None:
             return self._F_static
         return self.F_nav_many(np.array([float(t)]))[0]
 
-    def F_nav_many(self, t):
+    def F_nav_many(self, t: ArrayLike) -> FloatArray:
         """``F_nav`` at times t (n,), shape (n, 9, 9)."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         if self._F_static is not None:
             return np.broadcast_to(self._F_static, (len(t), 9, 9))
         return self._F_nav_at(t)
 
-    def _F_nav_at(self, t):
+    def _F_nav_at(self, t: ArrayLike) -> FloatArray:
         t = np.atleast_1d(np.asarray(t, dtype=float))
         n = len(t)
         lat = self.trajectory.latlon(t)[0]
@@ -308,7 +319,8 @@ class ErrorModel:
             F[:, 5, 8] -= k2
         return F
 
-    def _phi_blocks(self, F, lat, R_M, R_N, v, gL, gh):
+    def _phi_blocks(self, F: FloatArray, lat: FloatArray, R_M: FloatArray, R_N: FloatArray, v: FloatArray,
+                    gL: FloatArray, gh: FloatArray) -> FloatArray:
         """Phi form (in place on F (n, 9, 9)): perturbation of the computed
         frame rate ``d w_in`` and of the geodetic position rates, every term
         of first order kept (radius derivatives included)."""
@@ -343,7 +355,7 @@ class ErrorModel:
         return F
 
     # ------------------------------------------------------------- inputs
-    def kinematics(self, t):
+    def kinematics(self, t: ArrayLike) -> Kinematics:
         """Per-IMU kinematics at times ``t`` (n,).
 
         Returns
@@ -380,7 +392,7 @@ class ErrorModel:
             w = self.selector.weights(t)
         return np.stack(C_np), np.stack(w_ip), np.stack(f_p), w
 
-    def B(self, t, kin=None):
+    def B(self, t: ArrayLike, kin: Kinematics | None = None) -> FloatArray:
         """Sensor-to-navigation input matrix at times ``t``, (n, 9, n_sensor)."""
         C_np, w_ip, f_p, w = self.kinematics(t) if kin is None else kin
         n = C_np.shape[1]
@@ -388,7 +400,7 @@ class ErrorModel:
         for k, lay in enumerate(self.imu_layout):
             wk = w[:, k][:, None, None]
             for sensor, x, rows, sign in (("gyro", w_ip[k], PSI, -1.0), ("accel", f_p[k], DV, 1.0)):
-                sl = lay[sensor]
+                sl = cast(slice, lay[sensor])
                 cols = slice(sl.start - N_NAV, sl.stop - N_NAV)
                 out[:, rows, cols] = sign * wk * np.einsum("nij,njm->nim", C_np[k], input_matrix(x))
                 gm = lay[sensor + "_gm"]
@@ -398,7 +410,7 @@ class ErrorModel:
             out[:, 5, :] = 0.0
         return out
 
-    def nav_noise(self, source, t, kin=None):
+    def nav_noise(self, source: NoiseSource, t: ArrayLike, kin: Kinematics | None = None) -> FloatArray:
         """Spectral density ``G Q G^T`` of a nav noise source at times t,
         (n, 9, 9), state^2/s."""
         C_np, _, _, w = self.kinematics(t) if kin is None else kin
@@ -414,7 +426,7 @@ class ErrorModel:
         return W
 
     # --------------------------------------------------------- breakpoints
-    def breaks(self, t_a, t_b):
+    def breaks(self, t_a: float, t_b: float) -> FloatArray:
         """Times in ``[t_a, t_b]`` at which the input matrix is not smooth:
         segment boundaries of every mount and selector switches, s."""
         out = [np.array([t_a, t_b])]
@@ -426,7 +438,7 @@ class ErrorModel:
         b = np.unique(np.concatenate(out))
         return b[(b >= t_a) & (b <= t_b)]
 
-    def constant_input(self, t_mid):
+    def constant_input(self, t_mid: ArrayLike) -> NDArray[np.bool_]:
         """True where the input matrix and the noise are constant over the
         smooth interval containing ``t_mid`` (static vehicle, every weighted
         IMU stopped), (n,) bool."""
@@ -441,7 +453,7 @@ class ErrorModel:
         return ok
 
     # -------------------------------------------------------- initial data
-    def initial_state(self):
+    def initial_state(self) -> FloatArray:
         """Deterministic initial state (N,): the stated initial nav errors and
         sensor errors; Gauss-Markov states start at zero."""
         x = np.zeros(self.n)
@@ -455,12 +467,12 @@ class ErrorModel:
             x[[5, 8]] = 0.0
         return x
 
-    def _initial_nav(self, v):
+    def _initial_nav(self, v: FloatArray) -> FloatArray:
         if self.formulation == "psi":
             return v.copy()
         return self.psi_to_phi(0.0) @ v
 
-    def initial_sigma(self):
+    def initial_sigma(self) -> FloatArray:
         """1-sigma of every state at t = 0 (N,): the stated values as sigmas;
         Gauss-Markov states at their stationary sigma.  In the phi form the
         initial nav sigmas are those of the psi form mapped state by state
@@ -474,19 +486,19 @@ class ErrorModel:
         return s
 
     # ------------------------------------------------------- output maps
-    def _geom_at(self, t):
+    def _geom_at(self, t: float) -> tuple[float, float, float]:
         lat = float(self.trajectory.latlon(t)[0][0])
         R_M, R_N = self._geometry(lat)
         return lat, R_M, R_N
 
-    def dtheta_matrix(self, t=0.0):
+    def dtheta_matrix(self, t: float = 0.0) -> FloatArray:
         """``M`` with ``dtheta = M dr`` (3, 3), 1/m."""
         lat, R_M, R_N = self._geom_at(t)
         return np.array([[0.0, -1.0 / R_M, 0.0],
                          [1.0 / R_N, 0.0, 0.0],
                          [math.tan(lat) / R_N, 0.0, 0.0]])
 
-    def psi_to_phi(self, t=0.0):
+    def psi_to_phi(self, t: float = 0.0) -> FloatArray:
         """(9, 9) map from psi-form nav states to phi-form nav states at t."""
         lat, R_M, R_N = self._geom_at(t)
         M = self.dtheta_matrix(t)
@@ -502,7 +514,7 @@ class ErrorModel:
         T[8, 8] = 1.0
         return T
 
-    def output_map(self, t=0.0):
+    def output_map(self, t: float = 0.0) -> FloatArray:
         """(9, N) map from the state to :data:`OUTPUTS` at time t."""
         H = np.zeros((9, self.n))
         if self.formulation == "psi":
@@ -520,11 +532,11 @@ class ErrorModel:
         return H
 
     # ------------------------------------------------------------ helpers
-    def slices_of(self, imu, sensor):
+    def slices_of(self, imu: int, sensor: str) -> slice:
         """State slice of the 15 constants of ``sensor`` ("gyro"/"accel") of IMU ``imu``."""
-        return self.imu_layout[imu][sensor]
+        return cast(slice, self.imu_layout[imu][sensor])
 
-    def eigen_periods(self):
+    def eigen_periods(self) -> FloatArray:
         """Periods (s) of the oscillatory modes of the nav block at t = 0,
         sorted, from the eigenvalues of ``F_nav`` (positive imaginary parts)."""
         ev = np.linalg.eigvals(self.F_nav(0.0))
@@ -532,7 +544,7 @@ class ErrorModel:
         return 2.0 * np.pi / im[::-1]
 
 
-def input_matrix(x):
+def input_matrix(x: ArrayLike) -> FloatArray:
     """``[I, diag(x), diag(|x|), M(x)]`` for inputs x (n, 3): (n, 3, 15).
 
     Columns follow :data:`rinscov.imu.PARAMETERS`; the asymmetric column uses
