@@ -41,20 +41,31 @@ propagation stops, calls ``event.apply(t, x, P)`` and continues with the
 """
 import json
 import math
+import os
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any, TypeAlias, cast
 
 import numba
 import numpy as np
 from numpy.polynomial.legendre import leggauss
+from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import expm
 
+from ..checks import FloatArray
 from ..errors import RinscovError
-from .errormodel import N_NAV, OUTPUTS, ErrorModel
+from ..scenario import Scenario
+from .errormodel import N_NAV, OUTPUTS, ErrorModel, NoiseSource
 
 GRID_TOL = 1e-9          # s: grid points closer than this are merged
 BATCH = 2048             # sub-intervals per vectorised batch
 TINY_INPUT = {1: 1e-14, 2: 1e-10}   # rad/s, m/s^2: inputs this small have no kink worth splitting at
 METHODS = ("auto", "fast", "steps")
+Progress: TypeAlias = Callable[[float, float], object]
+"""A progress callback, called as ``progress(done, total)``."""
+NoiseBlocks: TypeAlias = tuple[FloatArray, FloatArray | None, FloatArray | None]
+"""``(Qnn, Qns, Qss)`` of one noise group over a batch of sub-intervals (the
+last two None when no source of the group drives sensor states)."""
 
 
 class PropagationError(RinscovError):
@@ -66,13 +77,15 @@ class UpdateEvent:
     """A measurement update or reset at ``time`` (s): ``apply(t, x, P)``
     returns the new ``(x, P)`` (full state vector and covariance)."""
     time: float
-    apply: object
+    apply: Callable[[float, FloatArray, FloatArray], tuple[ArrayLike, ArrayLike]]
     name: str = ""
 
 
 # ====================================================================== kernels
 @numba.njit(cache=True)
-def _cov_steps(A, N, D, Qnn, Qns, Qss, sensor_q, nav_only, P, save, P_out):   # pragma: no cover
+def _cov_steps(A: FloatArray, N: FloatArray, D: FloatArray, Qnn: FloatArray, Qns: FloatArray, Qss: FloatArray,
+               sensor_q: bool, nav_only: bool, P: FloatArray, save: NDArray[np.int64],
+               P_out: FloatArray) -> None:   # pragma: no cover
     K = A.shape[0]
     nn = A.shape[1]
     n = P.shape[0]
@@ -140,7 +153,8 @@ def _cov_steps(A, N, D, Qnn, Qns, Qss, sensor_q, nav_only, P, save, P_out):   # 
 
 
 @numba.njit(cache=True)
-def _det_steps(A, N, D, X, save, X_out):   # pragma: no cover
+def _det_steps(A: FloatArray, N: FloatArray, D: FloatArray, X: FloatArray, save: NDArray[np.int64],
+               X_out: FloatArray) -> None:   # pragma: no cover
     K = A.shape[0]
     nn = A.shape[1]
     n, C = X.shape
@@ -171,13 +185,13 @@ def _det_steps(A, N, D, X, save, X_out):   # pragma: no cover
 class Transition:
     """``Phi = [[A, N], [0, diag(D)]]`` and one accumulated noise ``Q`` (full
     N x N) per noise group, over some interval."""
-    A: np.ndarray
-    N: np.ndarray
-    D: np.ndarray
-    Q: list
+    A: FloatArray
+    N: FloatArray
+    D: FloatArray
+    Q: list[FloatArray]
 
     @property
-    def Phi(self):
+    def Phi(self) -> FloatArray:
         n = N_NAV + len(self.D)
         P = np.zeros((n, n))
         P[:N_NAV, :N_NAV] = self.A
@@ -186,7 +200,7 @@ class Transition:
         return P
 
 
-def _apply_cov(A, N, D, P):
+def _apply_cov(A: FloatArray, N: FloatArray, D: FloatArray, P: FloatArray) -> FloatArray:
     """``Phi P Phi^T`` for the block Phi, P full symmetric."""
     nn = N_NAV
     Pn, Pc, Ps = P[:nn, :nn], P[:nn, nn:], P[nn:, nn:]
@@ -201,14 +215,14 @@ def _apply_cov(A, N, D, P):
     return out
 
 
-def _apply_det(A, N, D, X):
+def _apply_det(A: FloatArray, N: FloatArray, D: FloatArray, X: FloatArray) -> FloatArray:
     out = np.empty_like(X)
     out[:N_NAV] = A @ X[:N_NAV] + N @ X[N_NAV:]
     out[N_NAV:] = D[:, None] * X[N_NAV:]
     return out
 
 
-def compose(first, second):
+def compose(first: Transition, second: Transition) -> Transition:
     """Transition of ``first`` followed by ``second``."""
     A = second.A @ first.A
     N = second.A @ first.N + second.N * first.D[None, :]
@@ -218,7 +232,7 @@ def compose(first, second):
 
 
 # ================================================================== propagator
-def expm_batch(M):
+def expm_batch(M: ArrayLike) -> FloatArray:
     """``expm`` of a stack of matrices (..., n, n).
 
     For ``max ||M||_inf <= 64`` (steps of a few seconds of inertial error
@@ -247,11 +261,11 @@ def expm_batch(M):
 class _ExpCache:
     """``expm(F u)`` for a constant F, cached on the rounded ``u``."""
 
-    def __init__(self, F):
+    def __init__(self, F: FloatArray) -> None:
         self.F = F
-        self.cache = {}
+        self.cache: dict[float, FloatArray] = {}
 
-    def __call__(self, u):
+    def __call__(self, u: ArrayLike) -> FloatArray:
         u = np.asarray(u, dtype=float)
         flat = np.round(u.ravel(), 12)
         uniq, inv = np.unique(flat, return_inverse=True)
@@ -277,7 +291,8 @@ class Propagator:
         source).  Each group's noise is accumulated separately.
     """
 
-    def __init__(self, model: ErrorModel, step=None, quad_nodes=4, groups=None):
+    def __init__(self, model: ErrorModel, step: float | None = None, quad_nodes: int = 4,
+                 groups: Iterable[Iterable[NoiseSource]] | None = None) -> None:
         self.model = model
         self.step = float(step if step is not None else model.scenario.step)
         if not self.step > 0:
@@ -292,13 +307,13 @@ class Propagator:
         self.m = model.n_sensor
         self._static_F = model.F_nav(0.0) if model.trajectory.static else None
         self._E = _ExpCache(self._static_F) if self._static_F is not None else None
-        self._gamma_cache = {}
-        self._vanloan_cache = {}
+        self._gamma_cache: dict[tuple[float, float], FloatArray] = {}
+        self._vanloan_cache: dict[bytes, FloatArray] = {}
         decays = np.unique(model.decay)
         self._decay_groups = [(d, np.flatnonzero(model.decay == d)) for d in decays]
 
     # ---------------------------------------------------------------- grid
-    def grid(self, t_a, t_b, must=()):
+    def grid(self, t_a: float, t_b: float, must: ArrayLike = ()) -> tuple[FloatArray, NDArray[np.bool_]]:
         """Sub-interval edges over ``[t_a, t_b]`` and the constant-input flag
         of each sub-interval: ``(edges (K+1,), const (K,))``."""
         model, h = self.model, self.step
@@ -323,7 +338,7 @@ class Propagator:
             const = model.constant_input(0.5 * (edges[:-1] + edges[1:]))
         return edges, const
 
-    def _split_kinks(self, edges, const):
+    def _split_kinks(self, edges: FloatArray, const: NDArray[np.bool_]) -> FloatArray:
         """Insert the zero crossings of every sensor input component inside
         the varying sub-intervals (the kinks of |x|)."""
         model = self.model
@@ -369,7 +384,7 @@ class Propagator:
         return np.unique(np.concatenate([edges, r[d > GRID_TOL]]))
 
     # ----------------------------------------------------------- transitions
-    def _expF(self, F, u):
+    def _expF(self, F: FloatArray, u: FloatArray) -> FloatArray:
         """expm(F u): F (9,9) static or (K,9,9); u (K, ...)."""
         if self._E is not None:
             return self._E(u)
@@ -378,11 +393,11 @@ class Propagator:
         M = np.broadcast_to(Fk, shape + (9, 9)) * u[..., None, None]
         return expm_batch(M)
 
-    def _gamma(self, F, h, d):
+    def _gamma(self, F: FloatArray, h: FloatArray, d: float) -> FloatArray:
         """``int_0^h e^{F (h - s)} e^{-d s} ds`` for each h (K,) -> (K, 9, 9)."""
         I9 = np.eye(9)
 
-        def one(Fk, hk):
+        def one(Fk: FloatArray, hk: float) -> FloatArray:
             M = np.zeros((18, 18))
             M[:9, :9] = Fk
             M[:9, 9:] = I9
@@ -399,9 +414,9 @@ class Propagator:
             return out
         return np.stack([one(Fk, hk) for Fk, hk in zip(F, h)])
 
-    def _vanloan(self, F, h, W):
+    def _vanloan(self, F: FloatArray, h: FloatArray, W: FloatArray) -> FloatArray:
         """``int_0^h e^{F s} W e^{F^T s} ds`` for constant W (K, 9, 9)."""
-        def one(Fk, hk, Wk):
+        def one(Fk: FloatArray, hk: float, Wk: FloatArray) -> FloatArray:
             M = np.zeros((18, 18))
             M[:9, :9] = -Fk
             M[:9, 9:] = Wk
@@ -423,7 +438,7 @@ class Propagator:
             out[i] = one(F[i], h[i], W[i])
         return out
 
-    def transitions(self, a, b, const):
+    def transitions(self, a: FloatArray, b: FloatArray, const: NDArray[np.bool_]) -> dict[str, Any]:
         """Block transitions of the sub-intervals ``[a_k, b_k]``.
 
         Returns
@@ -438,7 +453,7 @@ class Propagator:
         m, u, wq = self.m, self.u, self.wq
         if self._static_F is not None:
             F = self._static_F
-            A = self._E(h)
+            A = cast(_ExpCache, self._E)(h)              # a static F has its cache
         else:
             F = model.F_nav_many(mid)
             A = expm_batch(F * h[:, None, None])
@@ -452,7 +467,7 @@ class Propagator:
         if len(ic):
             for d, cols in self._decay_groups:
                 G = self._gamma(Fc, h[ic], d)
-                N[np.ix_(ic, np.arange(N_NAV), cols)] = np.einsum("kij,kjc->kic", G, Bc[:, :, cols])
+                N[np.ix_(ic, np.arange(N_NAV), cols)] = np.einsum("kij,kjc->kic", G, cast(FloatArray, Bc)[:, :, cols])
         if len(iv):
             s = h[iv, None] * u[None, :]                      # (Kv, q)
             tn = a[iv, None] + s
@@ -463,11 +478,12 @@ class Propagator:
             wts = h[iv, None] * wq[None, :]
             Bw = Bv * (decay_s * wts[:, :, None])[:, :, None, :]
             N[iv] = np.matmul(Ev, Bw).sum(axis=1)
-        Q = []
+        Q: list[NoiseBlocks] = []
         nested = None
         for group in self.groups:
             Qnn = np.zeros((K, N_NAV, N_NAV))
-            Qns = Qss = None
+            Qns: FloatArray | None = None
+            Qss: FloatArray | None = None
             for src in group:
                 if src.kind == "nav":
                     if len(ic):
@@ -483,11 +499,12 @@ class Propagator:
                         Qss = np.zeros((K, m))
                     if nested is None:
                         nested = self._nested(a, h, F, Bc, ic, iv)
-                    self._sensor_noise(src, h, nested, Qnn, Qns, Qss)
+                    self._sensor_noise(src, h, nested, Qnn, Qns, cast(FloatArray, Qss))   # set with Qns
             Q.append((Qnn, Qns, Qss))
         return dict(A=A, N=N, D=D, Q=Q)
 
-    def _nested(self, a, h, F, Bc, ic, iv):
+    def _nested(self, a: FloatArray, h: FloatArray, F: FloatArray, Bc: FloatArray | None, ic: NDArray[np.intp],
+                iv: NDArray[np.intp]) -> dict[str, FloatArray]:
         """Nodes, weights, input matrix and exponentials of the nested
         quadrature, shared by every sensor-noise source of a batch."""
         model, u, wq = self.model, self.u, self.wq
@@ -499,7 +516,7 @@ class Propagator:
         wr = (h[:, None] - s)[:, :, None] * wq[None, None, :]          # (K, q, q)
         BS = np.zeros((K, nq, nq, N_NAV, len(cols)))
         if len(ic):
-            BS[ic] = Bc[:, None, None][..., cols]
+            BS[ic] = cast(FloatArray, Bc)[:, None, None][..., cols]      # given with ic
         if len(iv):
             tv = (a[iv, None, None] + r[iv]).ravel()     # absolute times of the nested nodes
             BS[iv] = model.B(tv)[..., cols].reshape(len(iv), nq, nq, N_NAV, len(cols))
@@ -507,7 +524,8 @@ class Propagator:
         EB = np.matmul(E, BS) * wr[..., None, None]                   # (K, q, q, 9, |cols|)
         return dict(cols=cols, s=s, r=r, EB=EB)
 
-    def _sensor_noise(self, src, h, nested, Qnn, Qns, Qss):
+    def _sensor_noise(self, src: NoiseSource, h: FloatArray, nested: Mapping[str, FloatArray], Qnn: FloatArray,
+                      Qns: FloatArray, Qss: FloatArray) -> None:
         """Nested Gauss-Legendre quadrature of the noise of a source that
         drives sensor states (see the module docstring)."""
         model, wq = self.model, self.wq
@@ -525,7 +543,8 @@ class Propagator:
         Qss[:, S] += np.einsum("kj,c,kjc->kc", wts, q, phis**2)
 
     # ----------------------------------------------------------- stepping
-    def advance(self, t_a, t_b, X, covs, save_times=(), progress=None, must=()):
+    def advance(self, t_a: float, t_b: float, X: FloatArray, covs: Sequence[FloatArray], save_times: ArrayLike = (),
+                progress: Progress | None = None, must: ArrayLike = ()) -> tuple[FloatArray, list[FloatArray]]:
         """Propagate from ``t_a`` to ``t_b`` in place.
 
         Parameters
@@ -570,7 +589,7 @@ class Propagator:
                 progress(hi, K)
         return X_out, P_out
 
-    def segment(self, t_a, t_b, must=()):
+    def segment(self, t_a: float, t_b: float, must: ArrayLike = ()) -> Transition:
         """:class:`Transition` from ``t_a`` to ``t_b`` (step by step)."""
         X = np.eye(self.n)
         covs = [np.zeros((self.n, self.n)) for _ in self.groups]
@@ -580,13 +599,15 @@ class Propagator:
 
 
 # ============================================================ the two drivers
-def _checkpoints(times, updates):
+def _checkpoints(times: Iterable[float], updates: Iterable[UpdateEvent]) -> FloatArray:
     pts = sorted(set(float(t) for t in times) | set(float(e.time) for e in updates))
     return np.array(pts)
 
 
-def run(model, times, X0, covs0, method="auto", step=None, quad_nodes=4, groups=None,
-        updates=(), progress=None):
+def run(model: ErrorModel, times: ArrayLike, X0: ArrayLike, covs0: Sequence[ArrayLike], method: str = "auto",
+        step: float | None = None, quad_nodes: int = 4, groups: Iterable[Iterable[NoiseSource]] | None = None,
+        updates: Iterable[UpdateEvent] = (),
+        progress: Progress | None = None) -> tuple[FloatArray, list[FloatArray], str]:
     """Propagate deterministic columns ``X0`` (N, c) and covariances
     ``covs0`` (one per noise group) to the sorted ``times`` (s, >= 0).
 
@@ -637,7 +658,8 @@ def run(model, times, X0, covs0, method="auto", step=None, quad_nodes=4, groups=
     return _run_steps(prop, times, X, covs, updates, progress) + ("steps",)
 
 
-def _run_steps(prop, times, X, covs, updates, progress):
+def _run_steps(prop: Propagator, times: FloatArray, X: FloatArray, covs: list[FloatArray],
+               updates: Sequence[UpdateEvent], progress: Progress | None) -> tuple[FloatArray, list[FloatArray]]:
     cps = _checkpoints(times, updates)
     ev = {float(e.time): e for e in updates}
     Xs = np.zeros((len(times),) + X.shape)
@@ -656,7 +678,7 @@ def _run_steps(prop, times, X, covs, updates, progress):
             continue
         inside = [t for t in times if t_now < t <= t_end]
 
-        def prog(done, tot, t0=t_now, t1=t_end):
+        def prog(done: float, tot: float, t0: float = t_now, t1: float = t_end) -> None:
             if progress is not None:
                 progress(t0 + (t1 - t0) * done / tot, total)
         Xo, Po = prop.advance(t_now, t_end, X, covs, inside, prog)
@@ -674,7 +696,8 @@ def _run_steps(prop, times, X, covs, updates, progress):
     return Xs, Ps
 
 
-def _apply_event(event, t, X, covs):
+def _apply_event(event: UpdateEvent, t: float, X: FloatArray,
+                 covs: Sequence[FloatArray]) -> tuple[FloatArray, list[FloatArray]]:
     if X.shape[1] != 1 or len(covs) != 1:
         raise PropagationError("updates need one state vector and one covariance")
     x, P = event.apply(t, X[:, 0].copy(), covs[0].copy())
@@ -685,7 +708,8 @@ def _apply_event(event, t, X, covs):
     return np.ascontiguousarray(x[:, None]), [np.ascontiguousarray(0.5 * (P + P.T))]
 
 
-def _run_fast(prop, times, X, covs, updates, progress):
+def _run_fast(prop: Propagator, times: FloatArray, X: FloatArray, covs: list[FloatArray],
+              updates: Sequence[UpdateEvent], progress: Progress | None) -> tuple[FloatArray, list[FloatArray]]:
     model = prop.model
     T = model.period
     cps = _checkpoints(times, updates)
@@ -709,12 +733,12 @@ def _run_fast(prop, times, X, covs, updates, progress):
         cycle = compose(cycle, s)
     powers = [cycle]
 
-    def power(k):
+    def power(k: int) -> Transition:
         while len(powers) <= k:
             powers.append(compose(powers[-1], powers[-1]))
         return powers[k]
 
-    def apply(tr, X, covs):
+    def apply(tr: Transition, X: FloatArray, covs: list[FloatArray]) -> tuple[FloatArray, list[FloatArray]]:
         X = _apply_det(tr.A, tr.N, tr.D, X) if X.shape[1] else X
         covs = [_apply_cov(tr.A, tr.N, tr.D, P) + q for P, q in zip(covs, tr.Q)]
         return X, covs
@@ -769,36 +793,36 @@ class PropagationResult:
     """
     scenario: str
     formulation: str
-    states: tuple
-    time: np.ndarray
-    x: np.ndarray
-    P: np.ndarray
-    outputs: tuple
-    y: np.ndarray
-    y_var: np.ndarray
+    states: tuple[str, ...]
+    time: FloatArray
+    x: FloatArray
+    P: FloatArray | None
+    outputs: tuple[str, ...]
+    y: FloatArray
+    y_var: FloatArray | None
     method: str
-    meta: dict = field(default_factory=dict)
+    meta: dict[str, Any] = field(default_factory=dict)
 
-    def state(self, name):
+    def state(self, name: str) -> FloatArray:
         """Deterministic trajectory of one state, (n,)."""
         return self.x[:, self.states.index(name)]
 
     @property
-    def sigma(self):
+    def sigma(self) -> FloatArray | None:
         """1-sigma of every state, (n, N) (None without covariance)."""
         return None if self.P is None else np.sqrt(np.maximum(np.einsum("nii->ni", self.P), 0.0))
 
     @property
-    def horizontal(self):
+    def horizontal(self) -> FloatArray:
         """Deterministic horizontal position error, m, (n,)."""
         return np.hypot(self.y[:, 0], self.y[:, 1])
 
     @property
-    def horizontal_sigma(self):
+    def horizontal_sigma(self) -> FloatArray | None:
         """``sqrt(var_E + var_N)``, m, (n,) or None."""
         return None if self.y_var is None else np.sqrt(self.y_var[:, 0] + self.y_var[:, 1])
 
-    def _columns(self):
+    def _columns(self) -> dict[str, FloatArray]:
         cols = {"time_s": self.time}
         units = {"pos": "m", "vel": "m/s", "att": "rad"}
         for i, name in enumerate(self.outputs):
@@ -807,12 +831,12 @@ class PropagationResult:
         if self.y_var is not None:
             for i, name in enumerate(self.outputs):
                 cols[f"{name}_sigma_{units[name[:3]]}"] = np.sqrt(np.maximum(self.y_var[:, i], 0.0))
-            cols["pos_H_sigma_m"] = self.horizontal_sigma
+            cols["pos_H_sigma_m"] = cast(FloatArray, self.horizontal_sigma)     # y_var is given
         for i, name in enumerate(self.states[:N_NAV]):
             cols[f"x.{name}"] = self.x[:, i]
         return cols
 
-    def to_csv(self, path=None):
+    def to_csv(self, path: str | os.PathLike[str] | None = None) -> str:
         """CSV text (one row per output time); written to ``path`` if given."""
         cols = self._columns()
         lines = [",".join(cols)]
@@ -825,7 +849,7 @@ class PropagationResult:
                 fh.write(text)
         return text
 
-    def to_json(self, path=None):
+    def to_json(self, path: str | os.PathLike[str] | None = None) -> str:
         """JSON text: metadata, state names and the columns of :meth:`to_csv`."""
         doc = {"scenario": self.scenario, "formulation": self.formulation, "method": self.method,
                "states": list(self.states), "meta": self.meta,
@@ -837,8 +861,10 @@ class PropagationResult:
         return text
 
 
-def propagate_scenario(scenario, times=None, covariance=True, progress=None, formulation="psi",
-                       method="auto", step=None, quad_nodes=4, updates=()):
+def propagate_scenario(scenario: Scenario, times: ArrayLike | None = None, covariance: bool = True,
+                       progress: Progress | None = None, formulation: str = "psi", method: str = "auto",
+                       step: float | None = None, quad_nodes: int = 4,
+                       updates: Sequence[UpdateEvent] = ()) -> PropagationResult:
     """Deterministic error trajectory and covariance of a scenario.
 
     Parameters
@@ -861,7 +887,7 @@ def propagate_scenario(scenario, times=None, covariance=True, progress=None, for
     times = scenario.output_times() if times is None else np.asarray(times, dtype=float)
     x0 = model.initial_state()[:, None]
     covs0 = [np.diag(model.initial_sigma() ** 2)] if covariance else []
-    groups = None if covariance else []
+    groups: list[list[NoiseSource]] | None = None if covariance else []
     if not covariance and updates:
         raise PropagationError("updates need the covariance")
     X, covs, used = run(model, times, x0, covs0, method=method, step=step, quad_nodes=quad_nodes,
@@ -871,7 +897,7 @@ def propagate_scenario(scenario, times=None, covariance=True, progress=None, for
     H = np.stack([model.output_map(t)[:, :] for t in times]) if not model.trajectory.static \
         else np.broadcast_to(model.output_map(0.0), (len(times), 9, model.n))
     y = np.einsum("tij,tj->ti", H, x)
-    y_var = np.einsum("tij,tjk,tik->ti", H, P, H) if covariance else None
+    y_var = np.einsum("tij,tjk,tik->ti", H, cast(FloatArray, P), H) if covariance else None
     return PropagationResult(scenario=scenario.name, formulation=formulation, states=model.states,
                              time=times, x=x, P=P, outputs=OUTPUTS, y=y, y_var=y_var, method=used,
                              meta={"step_s": float(step or scenario.step), "quad_nodes": quad_nodes,
