@@ -25,15 +25,24 @@ import csv
 import io
 import json
 import math
+import os
+from collections.abc import Callable, Collection, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
+from typing import Any, TypeAlias
 
 import numpy as np
 
 from .. import earth
+from ..checks import FloatArray
+from ..scenario import Scenario
 from .errormodel import N_NAV, ErrorModel
-from .propagate import PropagationError, run
+from .propagate import Progress, PropagationError, run
 
-QUANTITIES = (
+Quantity: TypeAlias = tuple[str, int | None, str, float]
+"""A row of :data:`QUANTITIES`: name, output row (None: horizontal), unit label, scale from SI."""
+_Block: TypeAlias = list[tuple[str, list[tuple[float, float]]]]     # per source: (det, sigma) per quantity
+
+QUANTITIES: tuple[Quantity, ...] = (
     # name, output row (None: horizontal), unit label, scale from SI
     ("pos_E", 0, "m", 1.0),
     ("pos_N", 1, "m", 1.0),
@@ -50,7 +59,7 @@ _INITIAL_KIND = {"psi": "attitude", "phi": "attitude", "dv": "velocity", "dr": "
                  "dlat": "position", "dlon": "position", "dh": "position"}
 
 
-def _kind_of(term):
+def _kind_of(term: str) -> str:
     """``imu1.gyro_scale_z`` -> ``imu1.gyro_scale``; ``imu1.gyro_mis_xy`` ->
     ``imu1.gyro_mis``; ``initial.psi_E`` -> ``initial.attitude``;
     ``imu1.gyro_gm_x`` -> ``imu1.gyro_bias_instability``."""
@@ -65,13 +74,13 @@ def _kind_of(term):
     return term
 
 
-def _type_of(term):
+def _type_of(term: str) -> str:
     k = _kind_of(term)
     head, _, tail = k.partition(".")
     return k if head == "initial" else tail
 
 
-def _level_name(term, level):
+def _level_name(term: str, level: str) -> str:
     if level == "term":
         return term
     if level == "kind":
@@ -99,28 +108,28 @@ class BudgetResult:
     total_var : (n_t, 9) variance from the full covariance propagation
     """
     scenario: str
-    times: np.ndarray
-    sources: tuple
-    det: np.ndarray
-    var: np.ndarray
-    total_det: np.ndarray
-    total_var: np.ndarray
-    meta: dict = field(default_factory=dict)
+    times: FloatArray
+    sources: tuple[str, ...]
+    det: FloatArray
+    var: FloatArray
+    total_det: FloatArray
+    total_var: FloatArray
+    meta: dict[str, Any] = field(default_factory=dict)
 
     quantities = tuple(q[0] for q in QUANTITIES)
     units = tuple(q[2] for q in QUANTITIES)
 
     # ------------------------------------------------------------ values
-    def grouped(self, level="kind"):
+    def grouped(self, level: str = "kind") -> tuple[tuple[str, ...], FloatArray, FloatArray]:
         """``(names, det, var)`` summed over the sources of each group."""
-        names = []
-        index = []
+        names: list[str] = []
+        group_of = []
         for s in self.sources:
             g = _level_name(s, level)
             if g not in names:
                 names.append(g)
-            index.append(names.index(g))
-        index = np.array(index, dtype=int)
+            group_of.append(names.index(g))
+        index = np.array(group_of, dtype=int)
         det = np.zeros((len(names),) + self.det.shape[1:])
         var = np.zeros((len(names),) + self.var.shape[1:])
         np.add.at(det, index, self.det)
@@ -128,7 +137,7 @@ class BudgetResult:
         return tuple(names), det, var
 
     @staticmethod
-    def _quantity(det, var, q):
+    def _quantity(det: FloatArray, var: FloatArray, q: Quantity) -> tuple[FloatArray, FloatArray]:
         """Deterministic value and 1-sigma of quantity ``q`` (a QUANTITIES row)
         from contributions ``det``, ``var`` (..., 9), in report units."""
         _, row, _, scale = q
@@ -140,7 +149,7 @@ class BudgetResult:
             v = var[..., row]
         return d * scale, np.sqrt(np.maximum(v, 0.0)) * scale
 
-    def table(self, level="kind", kind="both"):
+    def table(self, level: str = "kind", kind: str = "both") -> list[dict[str, float | str]]:
         """Rows of the budget: list of dicts with ``source``, ``time_s`` and,
         per quantity, ``<q>`` (deterministic) and ``<q>_sigma`` (1-sigma),
         in report units; the last rows per time are ``total``."""
@@ -149,7 +158,7 @@ class BudgetResult:
         for it, t in enumerate(self.times):
             for name, d, v in list(zip(names, det[:, it], var[:, it])) + [
                     ("total", self.total_det[it], self.total_var[it])]:
-                row = {"time_s": float(t), "source": name}
+                row: dict[str, float | str] = {"time_s": float(t), "source": name}
                 for q in QUANTITIES:
                     dv, sv = self._quantity(d, v, q)
                     row[q[0]] = float(dv)
@@ -157,7 +166,7 @@ class BudgetResult:
                 rows.append(row)
         return rows
 
-    def additivity_error(self):
+    def additivity_error(self) -> tuple[float, float]:
         """Largest relative mismatch of (sum of variances vs total variance,
         sum of deterministic contributions vs the deterministic total)."""
         sv = self.var.sum(axis=0)
@@ -168,12 +177,13 @@ class BudgetResult:
         return float(ev), float(ed)
 
     # --------------------------------------------------------- rendering
-    def _render_rows(self, level, quantities):
+    def _render_rows(self, level: str,
+                     quantities: Collection[str]) -> tuple[list[Quantity], list[tuple[float, _Block]]]:
         qs = [q for q in QUANTITIES if q[0] in quantities]
         names, det, var = self.grouped(level)
         out = []
         for it, t in enumerate(self.times):
-            block = []
+            block: _Block = []
             for name, d, v in list(zip(names, det[:, it], var[:, it])) + [
                     ("total", self.total_det[it], self.total_var[it])]:
                 cells = []
@@ -184,7 +194,8 @@ class BudgetResult:
             out.append((float(t), block))
         return qs, out
 
-    def to_text(self, level="kind", quantities=("pos_E", "pos_N", "pos_H_nmi", "att_U")):
+    def to_text(self, level: str = "kind",
+                quantities: Collection[str] = ("pos_E", "pos_N", "pos_H_nmi", "att_U")) -> str:
         """Terminal table: per time, one line per source: deterministic value
         and 1-sigma of each quantity."""
         qs, blocks = self._render_rows(level, quantities)
@@ -201,7 +212,8 @@ class BudgetResult:
                 lines.append(name.ljust(w) + "".join(f"{d:>14.4g} |{s:>11.4g}" for d, s in cells))
         return "\n".join(lines) + "\n"
 
-    def to_markdown(self, level="kind", quantities=("pos_E", "pos_N", "pos_H_nmi", "att_U")):
+    def to_markdown(self, level: str = "kind",
+                    quantities: Collection[str] = ("pos_E", "pos_N", "pos_H_nmi", "att_U")) -> str:
         """Markdown tables, one per time; cells ``deterministic / 1-sigma``."""
         qs, blocks = self._render_rows(level, quantities)
         lines = [f"Budget of `{self.scenario}`: deterministic contribution / 1-sigma contribution."]
@@ -214,7 +226,7 @@ class BudgetResult:
                 lines.append(f"| {nm} | " + " | ".join(f"{d:.4g} / {s:.4g}" for d, s in cells) + " |")
         return "\n".join(lines) + "\n"
 
-    def to_csv(self, level="kind", path=None):
+    def to_csv(self, level: str = "kind", path: str | os.PathLike[str] | None = None) -> str:
         """CSV: one row per (time, source) with every quantity and its sigma."""
         rows = self.table(level)
         buf = io.StringIO()
@@ -228,7 +240,7 @@ class BudgetResult:
                 fh.write(text)
         return text
 
-    def to_json(self, level="kind", path=None):
+    def to_json(self, level: str = "kind", path: str | os.PathLike[str] | None = None) -> str:
         """JSON: scenario, times, units and the rows of :meth:`table`."""
         doc = {"scenario": self.scenario, "times_s": [float(t) for t in self.times], "level": level,
                "quantities": {q[0]: q[2] for q in QUANTITIES}, "meta": self.meta,
@@ -240,8 +252,9 @@ class BudgetResult:
         return text
 
 
-def budget_scenario(scenario, times=None, formulation="psi", method="auto", step=None, quad_nodes=4,
-                    progress=None):
+def budget_scenario(scenario: Scenario, times: Iterable[float] | None = None, formulation: str = "psi",
+                    method: str = "auto", step: float | None = None, quad_nodes: int = 4,
+                    progress: Progress | None = None) -> BudgetResult:
     """Per-source error budget of a scenario.
 
     Parameters
@@ -295,7 +308,7 @@ def budget_scenario(scenario, times=None, formulation="psi", method="auto", step
 
 
 # ============================================================ paper table
-def with_asymmetry_convention(scenario, convention):
+def with_asymmetry_convention(scenario: Scenario, convention: str) -> Scenario:
     """The scenario with every asymmetric scale factor read in ``convention``.
 
     rinscov stores the half-difference; the paper's files state their values
@@ -311,9 +324,11 @@ def with_asymmetry_convention(scenario, convention):
     return replace(scenario, imus=imus)
 
 
-def reproduction_table(scenarios, latitudes_deg=(0.0, 15.0, 30.0, 45.0, 60.0),
-                       conventions=("half-difference", "full-difference"), time=259200.0,
-                       method="auto", progress=None):
+def reproduction_table(scenarios: Mapping[str, Scenario],
+                       latitudes_deg: Collection[float] = (0.0, 15.0, 30.0, 45.0, 60.0),
+                       conventions: Collection[str] = ("half-difference", "full-difference"),
+                       time: float = 259200.0, method: str = "auto",
+                       progress: Callable[[int, int], object] | None = None) -> list[dict[str, str | float]]:
     """72 h horizontal position error of several scenarios (paper item 6).
 
     Parameters
@@ -334,7 +349,7 @@ def reproduction_table(scenarios, latitudes_deg=(0.0, 15.0, 30.0, 45.0, 60.0),
     up to ``time``), ``sigma_nmi`` (1-sigma DRMS with the values as sigmas),
     ``det_east_m``, ``det_north_m``.
     """
-    rows = []
+    rows: list[dict[str, str | float]] = []
     total = len(scenarios) * len(latitudes_deg) * len(conventions)
     done = 0
     grid = np.arange(0.0, time + 1e-9, 600.0)
@@ -365,7 +380,7 @@ def reproduction_table(scenarios, latitudes_deg=(0.0, 15.0, 30.0, 45.0, 60.0),
     return rows
 
 
-def reproduction_markdown(rows):
+def reproduction_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
     """Markdown of :func:`reproduction_table` rows: one table per convention,
     scenarios down, latitudes across, cells ``final / max / 1-sigma`` n mile."""
     convs = list(dict.fromkeys(r["convention"] for r in rows))
