@@ -35,12 +35,20 @@ accelerometer inputs to ``dr_E, dr_N``); ``c_0``, the cycle mean, is what the
 scheme fails to cancel and grows without bound through the zero eigenvalues.
 """
 import math
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from .. import earth
+from ..checks import FloatArray
 from ..schemes import SchemeError
+from ..timeline import Timeline
+
+if TYPE_CHECKING:
+    import control
 
 
 class ModesError(SchemeError):
@@ -53,7 +61,7 @@ INPUTS = ("gyro_E", "gyro_N", "gyro_U", "accel_E", "accel_N", "accel_U")
 VERTICAL = (5, 8)        # dv_U, dr_U: held at zero (vertical channel fixed)
 
 
-def static_F(lat, h=0.0, formulation="psi"):
+def static_F(lat: float, h: float = 0.0, formulation: str = "psi") -> FloatArray:
     """Navigation block ``F`` (9, 9) of the shared error model at rest,
     vertical channel fixed (:class:`rinscov.linear.errormodel.ErrorModel`).
 
@@ -75,7 +83,7 @@ def static_F(lat, h=0.0, formulation="psi"):
     return np.array(ErrorModel(sc, formulation=formulation).F_nav(0.0), dtype=float)
 
 
-def input_matrix():
+def input_matrix() -> FloatArray:
     """``B`` (9, 6): gyro errors in n into psi (sign -1), accelerometer errors
     in n into dv (sign +1); nothing into the fixed vertical velocity."""
     B = np.zeros((9, 6))
@@ -85,7 +93,7 @@ def input_matrix():
     return B
 
 
-def static_system(lat, h=0.0, F=None):
+def static_system(lat: float, h: float = 0.0, F: ArrayLike | None = None) -> "control.StateSpace":
     """The static error model as a ``control.StateSpace`` (9 states, the 6
     inputs :data:`INPUTS`, the 9 states as outputs).
 
@@ -102,7 +110,7 @@ def static_system(lat, h=0.0, F=None):
 
 
 # -------------------------------------------------------------- closed forms
-def closed_form(lat, h=0.0):
+def closed_form(lat: float, h: float = 0.0) -> dict[str, tuple[float, float]]:
     """Closed-form frequencies (rad/s) and periods (s) of the static modes.
 
     Parameters
@@ -146,12 +154,13 @@ class Mode:
     textbook_period: float
 
     @property
-    def rel_error(self):
+    def rel_error(self) -> float:
         """|eigen - closed form| / closed form."""
         return abs(self.period - self.closed_period) / self.closed_period
 
 
-def modes(lat, h=0.0, F=None, sys=None):
+def modes(lat: float, h: float = 0.0, F: ArrayLike | None = None,
+          sys: "control.StateSpace | None" = None) -> list[Mode]:
     """The static modes of the error model (eigenvalues via python-control).
 
     Parameters
@@ -194,8 +203,10 @@ def modes(lat, h=0.0, F=None, sys=None):
 
 
 # --------------------------------------------------------- harmonic response
-def fourier_coefficients(timelines, harmonics, weights=None, period=None, breaks=(), C_nb=None,
-                         order=24):
+def fourier_coefficients(timelines: Sequence[Timeline], harmonics: Iterable[int],
+                         weights: Callable[[FloatArray], ArrayLike] | None = None, period: float | None = None,
+                         breaks: ArrayLike = (), C_nb: ArrayLike | None = None,
+                         order: int = 24) -> NDArray[np.complex128]:
     """Fourier coefficients of the modulated unit biases over one cycle.
 
     ``c_n = (1/T) int_0^T C_nb w_k(t) C_bp_k(t) e^{-i n w0 t} dt`` with
@@ -220,7 +231,7 @@ def fourier_coefficients(timelines, harmonics, weights=None, period=None, breaks
     T = timelines[0].period if period is None else float(period)
     C_nb = np.eye(3) if C_nb is None else np.asarray(C_nb, dtype=float)
     hs = np.asarray(list(harmonics))
-    edges = np.unique(np.concatenate([[0.0, T], np.asarray(breaks, dtype=float)]
+    edges = np.unique(np.concatenate([[0.0, T]] + [np.asarray(breaks, dtype=float)]
                                      + [tl.boundaries(0.0, T) for tl in timelines]))
     edges = edges[(edges >= 0.0) & (edges <= T)]
     x, wq = np.polynomial.legendre.leggauss(order)
@@ -254,12 +265,15 @@ class HarmonicRow:
     period: float
     gain_gyro: float
     gain_accel: float
-    amp_gyro: tuple
-    amp_accel: tuple
+    amp_gyro: tuple[float, ...]
+    amp_accel: tuple[float, ...]
 
 
-def harmonic_response(timelines, lat, weights=None, period=None, harmonics=range(1, 9), h=0.0,
-                      C_nb=None, sys=None, breaks=()):
+def harmonic_response(timelines: Sequence[Timeline], lat: float,
+                      weights: Callable[[FloatArray], ArrayLike] | None = None, period: float | None = None,
+                      harmonics: Iterable[int] = range(1, 9), h: float = 0.0, C_nb: ArrayLike | None = None,
+                      sys: "control.StateSpace | None" = None,
+                      breaks: ArrayLike = ()) -> tuple[list[HarmonicRow], FloatArray]:
     """Position-error response to modulated constant biases at the cycle's
     harmonics (see the module docstring).
 
@@ -300,12 +314,13 @@ def harmonic_response(timelines, lat, weights=None, period=None, harmonics=range
             ck = c[j + 1, k][:, :2]                 # horizontal bias axes x, y (columns)
             amp_g.append(2.0 * max(np.linalg.norm(Gg @ ck[:, i]) for i in range(2)) * earth.DEG_PER_H)
             amp_a.append(2.0 * max(np.linalg.norm(Ga @ ck[:, i]) for i in range(2)) * ug)
+        # the amplitudes are numpy float64 scalars (floats)
         rows.append(HarmonicRow(nh, T / nh, float(np.linalg.norm(Gg, 2)), float(np.linalg.norm(Ga, 2)),
-                                tuple(amp_g), tuple(amp_a)))
+                                cast(tuple[float, ...], tuple(amp_g)), cast(tuple[float, ...], tuple(amp_a))))
     return rows, dc
 
 
-def modes_table(lat, h=0.0):
+def modes_table(lat: float, h: float = 0.0) -> str:
     """The modes table as text.
 
     Parameters
@@ -328,7 +343,7 @@ def modes_table(lat, h=0.0):
     return "\n".join(lines)
 
 
-def _fmt_period(p):
+def _fmt_period(p: float) -> str:
     if math.isnan(p):
         return "-"
     if not math.isfinite(p):
