@@ -33,12 +33,23 @@ the deterministic columns propagate the stated values themselves through the
 same filter gains (the filter sees the exact difference of the two errors).
 """
 import math
+from collections.abc import Callable, Collection, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from ..checks import FloatArray
 from ..earth import ARCSEC
 from ..errors import RinscovError
+
+if TYPE_CHECKING:
+    from ..fusion import Policy
+    from ..imu import ImuErrors
+    from ..schemes import JointSchedule, Scheme
+    from .budget import BudgetResult
+    from .errormodel import ErrorModel
 
 MEASURES = {"position": (0, 1), "position+velocity": (0, 1, 3, 4),
             "all": (0, 1, 3, 4, 6, 7, 8)}
@@ -59,7 +70,7 @@ class OutputFusionError(RinscovError):
     """An output-fusion request that cannot be honoured."""
 
 
-def lagged_scheme(scheme, lag):
+def lagged_scheme(scheme: "Scheme", lag: float) -> "Scheme":
     """The scheme as seen from a clock that starts ``lag`` seconds before its
     cycle: the same segments, cyclically shifted so that time 0 is phase
     ``-lag``.  The shift must land on a segment boundary where the mount is at
@@ -70,25 +81,26 @@ def lagged_scheme(scheme, lag):
     if ph == 0.0 or abs(ph - T) < 1e-9 * T:
         return scheme
     tl = Timeline(scheme)
-    k = np.flatnonzero(np.abs(tl.starts - ph) < 1e-9 * T)
-    if len(k) != 1 or np.max(np.abs(tl.C_bp(np.array([ph]))[0] - np.eye(3))) > 1e-12:
+    at_ph = np.flatnonzero(np.abs(tl.starts - ph) < 1e-9 * T)
+    if len(at_ph) != 1 or np.max(np.abs(tl.C_bp(np.array([ph]))[0] - np.eye(3))) > 1e-12:
         raise OutputFusionError(f"a lag of {lag:g} s puts the start of {scheme.name!r} at phase {ph:g} s, "
                                 "not at a segment boundary where the mount is at its start orientation")
-    k = int(k[0])
+    k = int(at_ph[0])
     segs = scheme.segments[k:] + scheme.segments[:k]
     return replace(scheme, name=f"{scheme.name}@lag{lag:g}s", segments=segs)
 
 
 @dataclass
 class _Ins:
-    model: object
-    transitions: list          # (Phi, Q) per measurement interval of one cycle
-    x0: np.ndarray
-    P0: np.ndarray
-    H: np.ndarray              # (9, n) output map
+    model: "ErrorModel"
+    transitions: list[tuple[FloatArray, FloatArray]]   # (Phi, Q) per measurement interval of one cycle
+    x0: FloatArray
+    P0: FloatArray
+    H: FloatArray              # (9, n) output map
 
 
-def _build_ins(scheme, imu, latitude, interval, duration, scenario_kw):
+def _build_ins(scheme: "Scheme", imu: "ImuErrors", latitude: float, interval: float, duration: float,
+               scenario_kw: Mapping[str, Any]) -> _Ins:
     from ..scenario import Scenario
     from .errormodel import ErrorModel
     from .propagate import Propagator
@@ -109,7 +121,7 @@ def _build_ins(scheme, imu, latitude, interval, duration, scenario_kw):
     return _Ins(model, trs, model.initial_state(), np.diag(model.initial_sigma() ** 2), model.output_map(0.0))
 
 
-def _block(a, b):
+def _block(a: FloatArray, b: FloatArray) -> FloatArray:
     n1, n2 = a.shape[0], b.shape[0]
     out = np.zeros((n1 + n2, n1 + n2))
     out[:n1, :n1] = a
@@ -141,19 +153,19 @@ class OutputFusionResult:
         ``measurement`` (the difference measurement's noise) and ``noise``
         (the IMUs' white noise: the remainder)
     """
-    time: np.ndarray
-    single: tuple
-    average: tuple
-    kalman: tuple
+    time: FloatArray
+    single: tuple[tuple[FloatArray, FloatArray], ...]
+    average: tuple[FloatArray, FloatArray]
+    kalman: tuple[FloatArray, FloatArray]
     measure: str
     interval: float
-    ratios: dict
+    ratios: dict[str, float]
     unobservable: int
     n_states: int
-    joint: dict = field(default_factory=dict)
-    kalman_budget: dict = field(default_factory=dict)
+    joint: dict[str, tuple[FloatArray, FloatArray]] = field(default_factory=dict)
+    kalman_budget: dict[str, float] = field(default_factory=dict)
 
-    def to_text(self, nmi=True):
+    def to_text(self, nmi: bool = True) -> str:
         from ..earth import NMI
         u, f = ("nmi", 1.0 / NMI) if nmi else ("m", 1.0)
         rows = [(f"INS {k + 1} alone", s) for k, s in enumerate(self.single)]
@@ -176,9 +188,11 @@ class OutputFusionResult:
         return "\n".join(lines)
 
 
-def output_fusion(schedule, imus, latitude=math.radians(45.0), times=(3600.0, 86400.0, 259200.0),
-                  interval=60.0, measure="position", sigma=None, joint_policies=("paper",),
-                  scenario_kw=None):
+def output_fusion(schedule: "JointSchedule", imus: Sequence["ImuErrors"], latitude: float = math.radians(45.0),
+                  times: ArrayLike = (3600.0, 86400.0, 259200.0), interval: float = 60.0,
+                  measure: str = "position", sigma: Mapping[int, float] | None = None,
+                  joint_policies: Collection["Policy"] = ("paper",),
+                  scenario_kw: Mapping[str, Any] | None = None) -> OutputFusionResult:
     """Two independent RINS fused at the output, against sensor-level fusion.
 
     Parameters
@@ -246,7 +260,9 @@ def output_fusion(schedule, imus, latitude=math.radians(45.0), times=(3600.0, 86
     kf.H = H * d[None, :]
     Phis_s = [P * np.outer(Di, d) for P in Phis]
     Qs_s = [Q * np.outer(Di, Di) for Q in Qs]
-    out_single = [([], []) for _ in range(2)]
+    out_single: list[tuple[list[float], list[float]]] = [([], []) for _ in range(2)]
+    out_avg: tuple[list[float], list[float]]
+    out_kf: tuple[list[float], list[float]]
     out_avg, out_kf = ([], []), ([], [])
     want = {int(s): i for i, s in enumerate(steps)}
     post_P = None
@@ -270,7 +286,7 @@ def output_fusion(schedule, imus, latitude=math.radians(45.0), times=(3600.0, 86
             out_kf[0].append(float(np.hypot(*(Hp1 @ (x_true - e_hat)))))
             out_kf[1].append(float(math.sqrt(max(np.trace(Hp1 @ Pk @ Hp1.T), 0.0))))
             post_P = Pk
-    ratios = _ratios(ins, post_P, prior_at[int(steps.max())])
+    ratios = _ratios(ins, cast(FloatArray, post_P), prior_at[int(steps.max())])   # set at the last output time
     # initial-value sources of the filter's fused position error at the last time:
     # eps+ = (I - K H) Phi eps, so its row map back to t = 0 is built backwards
     Hs = kf.H
@@ -295,8 +311,9 @@ def output_fusion(schedule, imus, latitude=math.radians(45.0), times=(3600.0, 86
         for p in joint_policies:
             sc = Scenario(name=f"joint {schedule.name}", imus=tuple(imus), schedule=schedule, policy=p,
                           latitude=float(latitude), duration=duration, **kw)
-            r = propagate_scenario(sc, times=times)
-            joint[p if isinstance(p, str) else p.name] = (r.horizontal, r.horizontal_sigma)
+            res = propagate_scenario(sc, times=times)
+            # with the covariance propagated (the default) the sigma is there
+            joint[p if isinstance(p, str) else p.name] = (res.horizontal, cast(FloatArray, res.horizontal_sigma))
     return OutputFusionResult(time=times, single=tuple((np.array(a), np.array(b)) for a, b in out_single),
                               average=(np.array(out_avg[0]), np.array(out_avg[1])),
                               kalman=(np.array(out_kf[0]), np.array(out_kf[1])), measure=measure,
@@ -304,7 +321,7 @@ def output_fusion(schedule, imus, latitude=math.radians(45.0), times=(3600.0, 86
                               joint=joint, kalman_budget=kbud)
 
 
-def _ratios(ins, P_post, P_prior):
+def _ratios(ins: Sequence[_Ins], P_post: FloatArray, P_prior: FloatArray) -> dict[str, float]:
     """Posterior / prior sigma per state and per sum / difference pair."""
     names = list(ins[0].model.states)
     n1 = len(names)
@@ -320,13 +337,13 @@ def _ratios(ins, P_post, P_prior):
         for tag, sgn in (("sum", 1.0), ("diff", -1.0)):
             v = np.zeros(2 * n1)
             v[i], v[n1 + i] = 1.0, sgn
-            pr = v @ P_prior @ v
+            pr = cast(float, v @ P_prior @ v)              # quadratic forms: scalars
             if pr > 0:
-                out[f"{tag}.{nm.replace('imu1.', '')}"] = math.sqrt(max(v @ P_post @ v, 0.0) / pr)
+                out[f"{tag}.{nm.replace('imu1.', '')}"] = math.sqrt(max(cast(float, v @ P_post @ v), 0.0) / pr)
     return out
 
 
-def _unobservable(Phis, H, s0, d):
+def _unobservable(Phis: Sequence[FloatArray], H: FloatArray, s0: FloatArray, d: FloatArray) -> int:
     """Dimension of the unobservable subspace of the periodic pair (Phi_j, H)
     over the directions with prior uncertainty, states normalised by their
     prior sigmas (relative rank tolerance 1e-9)."""
@@ -348,7 +365,7 @@ def _unobservable(Phis, H, s0, d):
 
 
 # ================================================================ budgets
-def source_type(name):
+def source_type(name: str) -> str:
     """``imu2.gyro_scale_z`` -> ``gyro_scale``; ``imu1.arw`` -> ``arw``;
     ``imu1.gyro_mis_xz`` -> ``gyro_mis``; ``initial.psi_E`` -> ``initial``.
 
@@ -384,18 +401,18 @@ class BudgetComparison:
     det : (n_columns,) m, deterministic horizontal error with the stated values
     """
     at: float
-    columns: tuple
-    types: tuple
-    var: np.ndarray
-    total: np.ndarray
-    det: np.ndarray
+    columns: tuple[str, ...]
+    types: tuple[str, ...]
+    var: FloatArray
+    total: FloatArray
+    det: FloatArray
 
-    def to_text(self):
+    def to_text(self) -> str:
         from ..earth import NMI
         w = max(len(t) for t in self.types + ("total 1-sigma",)) + 2
         cw = [max(12, len(c) + 2) for c in self.columns]
 
-        def row(label, vals, fmt):
+        def row(label: str, vals: Iterable[float], fmt: str) -> str:
             return "  " + label.ljust(w) + "".join(format(v, f"{c}{fmt}") for v, c in zip(vals, cw))
         lines = [f"horizontal position error budget at {self.at / 3600:g} h, 1-sigma per source type "
                  "(m; the stated values as sigmas)",
@@ -409,8 +426,10 @@ class BudgetComparison:
         return "\n".join(lines)
 
 
-def budget_comparison(schedule, imus, latitude=math.radians(45.0), at=259200.0, joint_policies=("paper",),
-                      interval=60.0, measure="position", sigma=None, scenario_kw=None):
+def budget_comparison(schedule: "JointSchedule", imus: Sequence["ImuErrors"], latitude: float = math.radians(45.0),
+                      at: float = 259200.0, joint_policies: Collection["Policy"] = ("paper",), interval: float = 60.0,
+                      measure: str = "position", sigma: Mapping[int, float] | None = None,
+                      scenario_kw: Mapping[str, Any] | None = None) -> BudgetComparison:
     """Per-source-type budgets of the horizontal position error at ``at``:
     each INS alone, the output average, the output Kalman filter and
     sensor-level joint fusion (:func:`rinscov.linear.budget.budget_scenario` for the
@@ -438,30 +457,33 @@ def budget_comparison(schedule, imus, latitude=math.radians(45.0), at=259200.0, 
     kw = dict(scenario_kw or {})
     res = output_fusion(schedule, imus, latitude, times=(at,), interval=interval, measure=measure,
                         sigma=sigma, joint_policies=(), scenario_kw=kw)
-    cols, per = [], []
+    cols: list[str] = []
+    per: list[tuple[dict[str, float], float, float]] = []
 
-    def horizontal(b, rename=None):
-        out = {}
+    def horizontal(b: "BudgetResult",
+                   rename: Callable[[str], str] | None = None) -> tuple[dict[str, float], float, float]:
+        out: dict[str, float] = {}
         for k, src in enumerate(b.sources):
             name = rename(src) if rename else src
             t = source_type(name)
             out[t] = out.get(t, 0.0) + float(b.var[k, -1, 0] + b.var[k, -1, 1])
         return out, float(b.total_var[-1, 0] + b.total_var[-1, 1]), float(np.hypot(*b.total_det[-1, :2]))
 
-    singles = []
+    singles: list[tuple[dict[str, float], float, float]] = []
     for k, (s, lag, imu) in enumerate(zip(schedule.schemes, schedule.lags, imus)):
         sc = Scenario(name=f"INS {k + 1}", imus=(imu,), scheme=lagged_scheme(s, lag), latitude=float(latitude),
                       duration=float(at), **kw)
         b = budget_scenario(sc, times=(at,))
-        singles.append(horizontal(b, lambda x, k=k: x.replace("imu1.", f"imu{k + 1}.", 1)))
+        # mypy cannot type a lambda whose default argument is more than its context asks for
+        singles.append(horizontal(b, lambda x, k=k: x.replace("imu1.", f"imu{k + 1}.", 1)))  # type: ignore[misc]
         cols.append(f"INS {k + 1} alone")
         per.append(singles[-1])
-    avg = {}
+    avg: dict[str, float] = {}
     for t in set(singles[0][0]) | set(singles[1][0]):
         avg[t] = 0.25 * (singles[0][0].get(t, 0.0) + singles[1][0].get(t, 0.0))
     cols.append("output average")
     per.append((avg, 0.25 * (singles[0][1] + singles[1][1]), float(res.average[0][-1])))
-    kal = {}
+    kal: dict[str, float] = {}
     for name, v in res.kalman_budget.items():
         t = {"noise": "white noise (all)", "measurement": "measurement noise"}.get(name) or source_type(name)
         kal[t] = kal.get(t, 0.0) + v
