@@ -43,16 +43,22 @@ outside) is :func:`joseph`, as filterpy computes its own gain.
 import csv
 import io
 import math
+import os
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
+from typing import Any, TypedDict, cast
 
 import numpy as np
 from filterpy.kalman import KalmanFilter
+from numpy.typing import ArrayLike, NDArray
 
 from .. import earth
+from ..checks import FloatArray
 from ..errors import RinscovError
-from ..scenario import Aiding, FilterModel, Measurement
+from ..imu import ImuErrors, SensorErrors
+from ..scenario import Aiding, FilterModel, Measurement, Scenario
 from .errormodel import N_NAV, OUTPUTS, ErrorModel
-from .propagate import UpdateEvent, propagate_scenario
+from .propagate import Progress, UpdateEvent, propagate_scenario
 
 MEASURED_ROWS = {"position": (0, 1), "zero_velocity": (3, 4, 5), "depth": (2,)}
 """Rows of :data:`rinscov.linear.errormodel.OUTPUTS` each measurement kind observes
@@ -65,7 +71,7 @@ class KalmanError(RinscovError):
 
 
 # ====================================================================== algebra
-def kalman_gain(P, H, R):
+def kalman_gain(P: FloatArray, H: FloatArray, R: FloatArray) -> FloatArray:
     """Optimal gain ``P H^T (H P H^T + R)^-1``, (N, m).
 
     Parameters
@@ -76,10 +82,10 @@ def kalman_gain(P, H, R):
     """
     PHt = P @ H.T
     S = H @ PHt + R
-    return np.linalg.solve(S, PHt.T).T       # S symmetric: K = (S^-1 H P)^T
+    return cast(FloatArray, np.linalg.solve(S, PHt.T).T)       # S symmetric: K = (S^-1 H P)^T
 
 
-def joseph(P, K, H, R):
+def joseph(P: FloatArray, K: FloatArray, H: FloatArray, R: FloatArray) -> FloatArray:
     """Joseph-form posterior ``(I - K H) P (I - K H)^T + K R K^T`` for any
     gain ``K`` (N, m); exact covariance of ``e+ = (I - K H) e - K v``,
     symmetric and PSD for any K (Bucy & Joseph 1968; Gelb 1974, ch. 4)."""
@@ -88,7 +94,8 @@ def joseph(P, K, H, R):
     return 0.5 * (out + out.T)
 
 
-def optimal_update(P, H, R, x=None, kf=None):
+def optimal_update(P: FloatArray, H: FloatArray, R: FloatArray, x: ArrayLike | None = None,
+                   kf: KalmanFilter | None = None) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Optimal Kalman update (Joseph form) by the ``update`` of a
     :class:`filterpy.kalman.KalmanFilter`.
 
@@ -131,13 +138,14 @@ class JointStep:
     ``d = Q_filter``) or an update (``kind = "update"``: ``a = H_true``,
     ``b = R_true``, ``c = H_filter``, ``d = R_filter``)."""
     kind: str
-    a: np.ndarray
-    b: np.ndarray
-    c: np.ndarray
-    d: np.ndarray
+    a: ArrayLike
+    b: ArrayLike
+    c: ArrayLike
+    d: ArrayLike
 
 
-def consider_joint(steps, P0_true, P0_filter, M=None):
+def consider_joint(steps: Iterable[JointStep], P0_true: ArrayLike, P0_filter: ArrayLike,
+                   M: ArrayLike | None = None) -> list[tuple[FloatArray, FloatArray]]:
     """True covariance of a mismatched linear Kalman filter, by propagating
     the joint system ``z = [x (true state, n_t); x_hat (filter estimate, n_f)]``.
 
@@ -200,12 +208,12 @@ def consider_joint(steps, P0_true, P0_filter, M=None):
 
 
 # ============================================================ the filter model
-def _assumed_imu(imu, fm):
+def _assumed_imu(imu: ImuErrors, fm: FilterModel) -> ImuErrors:
     """The IMU error set ``imu`` as the filter model ``fm`` believes it."""
     imu = imu.scaled(fm.sigma_scale) if fm.sigma_scale != 1.0 else imu
     fields_of = {"bias": "bias", "scale": "scale", "asym": "asym", "mis": "misalignment",
                  "gm": "bias_instability", "random_walk": "random_walk", "white": "white"}
-    out = {}
+    out: dict[str, SensorErrors] = {}
     for sensor in ("gyro", "accel"):
         se = getattr(imu, sensor)
         zero = {f: np.zeros_like(getattr(se, f)) for k, f in fields_of.items() if fm.ignored(sensor, k)}
@@ -213,7 +221,7 @@ def _assumed_imu(imu, fm):
     return replace(imu, gyro=out["gyro"], accel=out["accel"])
 
 
-def filter_scenario(scenario, filter_model=None):
+def filter_scenario(scenario: Scenario, filter_model: FilterModel | None = None) -> Scenario:
     """The scenario as the filter models it: the same dynamics (scheme,
     fusion, place, motion, vertical channel) with the filter's IMU sets,
     sigma scale, ignored error kinds and initial errors.
@@ -232,10 +240,11 @@ def filter_scenario(scenario, filter_model=None):
         raise KalmanError(f"the filter model has {len(imus)} IMU sets, the scenario {scenario.n_imu}")
     return replace(scenario, name=f"{scenario.name} (filter model)",
                    imus=tuple(_assumed_imu(i, fm) for i in imus),
-                   initial=fm.initial if fm.initial is not None else scenario.initial, aiding=None)
+                   initial=fm.initial if fm.initial is not None else scenario.initial,
+                   aiding=None)  # type: ignore[arg-type]  # Scenario.aiding's annotation omits None
 
 
-def embedding(true_model, filter_model):
+def embedding(true_model: ErrorModel, filter_model: ErrorModel) -> NDArray[np.int_]:
     """Indices of the filter's states in the true state vector, (n_f,).
 
     Checks the assumptions of the consider recursion: every filter state is a
@@ -270,7 +279,7 @@ def embedding(true_model, filter_model):
     return idx
 
 
-def embedding_matrix(true_model, filter_model):
+def embedding_matrix(true_model: ErrorModel, filter_model: ErrorModel) -> FloatArray:
     """``M`` (n_t, n_f) with ``M[idx[j], j] = 1``: filter states into true states.
 
     Parameters
@@ -288,7 +297,7 @@ def embedding_matrix(true_model, filter_model):
 
 
 # =================================================================== updates
-def measured_rows(model, kind):
+def measured_rows(model: ErrorModel, kind: str) -> tuple[int, ...]:
     """Output rows observed by a measurement ``kind`` in ``model``'s scenario."""
     rows = MEASURED_ROWS[kind]
     if kind == "zero_velocity" and model.vertical.mode == "fixed":
@@ -298,12 +307,12 @@ def measured_rows(model, kind):
     return rows
 
 
-def update_schedule(aiding, duration):
+def update_schedule(aiding: Aiding, duration: float) -> list[tuple[float, tuple[int, ...]]]:
     """``[(t, (i, ...)), ...]``: the update times in ``(0, duration]`` (s,
     sorted) and the indices of the measurements of ``aiding`` due at each;
     times closer than :data:`TIME_TOL` are merged into one update."""
     items = sorted((float(t), i) for i, m in enumerate(aiding.measurements) for t in m.times(duration))
-    out = []
+    out: list[tuple[float, list[int]]] = []
     for t, i in items:
         if out and t - out[-1][0] <= TIME_TOL:
             out[-1][1].append(i)
@@ -317,17 +326,17 @@ class UpdateRecord:
     """One update: its time (s), the measurement kinds, and the variances of
     the nine :data:`~rinscov.linear.errormodel.OUTPUTS` just before and just after."""
     time: float
-    kinds: tuple
-    prior_var: np.ndarray
-    post_var: np.ndarray
+    kinds: tuple[str, ...]
+    prior_var: FloatArray
+    post_var: FloatArray
 
     @property
-    def prior_horizontal(self):
+    def prior_horizontal(self) -> float:
         """Horizontal 1-sigma (DRMS) before the update, m."""
         return float(math.sqrt(self.prior_var[0] + self.prior_var[1]))
 
     @property
-    def post_horizontal(self):
+    def post_horizontal(self) -> float:
         """Horizontal 1-sigma (DRMS) after the update, m."""
         return float(math.sqrt(self.post_var[0] + self.post_var[1]))
 
@@ -335,16 +344,16 @@ class UpdateRecord:
 class _Measurements:
     """Stacked measurement matrices of a model at an update time."""
 
-    def __init__(self, model, aiding):
+    def __init__(self, model: ErrorModel, aiding: Aiding) -> None:
         self.model = model
         self.aiding = aiding
         self._static = model.trajectory.static
         self._H0 = model.output_map(0.0) if self._static else None
 
-    def out_map(self, t):
-        return self._H0 if self._static else self.model.output_map(t)
+    def out_map(self, t: float) -> FloatArray:
+        return cast(FloatArray, self._H0) if self._static else self.model.output_map(t)     # static: kept
 
-    def stacked(self, t, which, assumed):
+    def stacked(self, t: float, which: Iterable[int], assumed: bool) -> tuple[FloatArray, FloatArray]:
         Hout = self.out_map(t)
         Hs, var = [], []
         for i in which:
@@ -354,7 +363,7 @@ class _Measurements:
             var += [(m.assumed_sigma if assumed else m.sigma) ** 2] * len(rows)
         return np.vstack(Hs), np.diag(var)
 
-    def record(self, t, which, P_prior, P_post):
+    def record(self, t: float, which: Iterable[int], P_prior: FloatArray, P_post: FloatArray) -> UpdateRecord:
         Hout = self.out_map(t)
         pv = np.sum((Hout @ P_prior) * Hout, axis=1)
         qv = np.sum((Hout @ P_post) * Hout, axis=1)
@@ -362,15 +371,18 @@ class _Measurements:
         return UpdateRecord(float(t), kinds, pv, qv)
 
 
-def _optimal_events(model, schedule, aiding, assumed):
+def _optimal_events(model: ErrorModel, schedule: Iterable[tuple[float, tuple[int, ...]]], aiding: Aiding,
+                    assumed: bool) -> tuple[list[UpdateEvent], dict[float, FloatArray], list[UpdateRecord]]:
     """Update events of an optimal filter on ``model`` (its own P); gains
     and records are collected in the returned dict and list."""
     meas = _Measurements(model, aiding)
-    gains, log = {}, []
+    gains: dict[float, FloatArray] = {}
+    log: list[UpdateRecord] = []
     events = []
     kf = KalmanFilter(dim_x=model.n, dim_z=2)
     for t, which in schedule:
-        def apply(tu, x, P, which=which):
+        def apply(tu: float, x: FloatArray, P: FloatArray,
+                  which: tuple[int, ...] = which) -> tuple[FloatArray, FloatArray]:
             H, R = meas.stacked(tu, which, assumed)
             x_post, P_post, K = optimal_update(P, H, R, x, kf)
             gains[float(tu)] = K
@@ -380,14 +392,17 @@ def _optimal_events(model, schedule, aiding, assumed):
     return events, gains, log
 
 
-def _consider_events(model, schedule, aiding, gains, idx):
+def _consider_events(model: ErrorModel, schedule: Iterable[tuple[float, tuple[int, ...]]], aiding: Aiding,
+                     gains: Mapping[float, FloatArray],
+                     idx: NDArray[np.int_]) -> tuple[list[UpdateEvent], list[UpdateRecord]]:
     """Update events of the true errors under the filter's gains (Joseph form
     with the true measurement noise)."""
     meas = _Measurements(model, aiding)
-    log = []
+    log: list[UpdateRecord] = []
     events = []
     for t, which in schedule:
-        def apply(tu, x, P, which=which):
+        def apply(tu: float, x: FloatArray, P: FloatArray,
+                  which: tuple[int, ...] = which) -> tuple[FloatArray, FloatArray]:
             H, R = meas.stacked(tu, which, assumed=False)
             Kf = gains.get(float(tu))
             if Kf is None:
@@ -402,6 +417,20 @@ def _consider_events(model, schedule, aiding, gains, idx):
 
 
 # =================================================================== results
+class SummaryRow(TypedDict):
+    """One row of :meth:`KalmanResult.summary`: time (s), horizontal 1-sigma
+    (m) unaided (None without the free-inertial run), aided, as the filter
+    believes (None unless a consider run) and its peak so far, heading
+    1-sigma (arcsec) and horizontal velocity 1-sigma (m/s)."""
+    time_s: float
+    unaided_m: float | None
+    aided_m: float
+    filter_m: float | None
+    peak_m: float
+    att_U_arcsec: float
+    vel_H_mps: float
+
+
 @dataclass
 class KalmanResult:
     """Navigation errors of an aided scenario over time.
@@ -424,53 +453,53 @@ class KalmanResult:
     method : "fast" or "steps"
     """
     scenario: str
-    time: np.ndarray
-    var: np.ndarray
-    y: np.ndarray
-    updates: tuple
-    var_filter: np.ndarray = None
-    filter_updates: tuple = None
-    var_unaided: np.ndarray = None
-    y_unaided: np.ndarray = None
-    measurements: tuple = ()
+    time: FloatArray
+    var: FloatArray
+    y: FloatArray
+    updates: tuple[UpdateRecord, ...]
+    var_filter: FloatArray | None = None
+    filter_updates: tuple[UpdateRecord, ...] | None = None
+    var_unaided: FloatArray | None = None
+    y_unaided: FloatArray | None = None
+    measurements: tuple[Measurement, ...] = ()
     consider: bool = False
     method: str = ""
-    meta: dict = field(default_factory=dict)
+    meta: dict[str, Any] = field(default_factory=dict)
 
     outputs = OUTPUTS
 
     @staticmethod
-    def _hz(var):
+    def _hz(var: FloatArray | None) -> FloatArray | None:
         return None if var is None else np.sqrt(np.maximum(var[:, 0] + var[:, 1], 0.0))
 
     @property
-    def sigma(self):
+    def sigma(self) -> FloatArray:
         """True 1-sigma of every output, (n, 9)."""
         return np.sqrt(np.maximum(self.var, 0.0))
 
     @property
-    def horizontal_sigma(self):
+    def horizontal_sigma(self) -> FloatArray:
         """True horizontal 1-sigma (DRMS) of the aided navigation, m, (n,)."""
-        return self._hz(self.var)
+        return cast(FloatArray, self._hz(self.var))
 
     @property
-    def horizontal_sigma_filter(self):
+    def horizontal_sigma_filter(self) -> FloatArray | None:
         """Horizontal 1-sigma the filter believes, m, (n,) or None."""
         return self._hz(self.var_filter)
 
     @property
-    def horizontal_sigma_unaided(self):
+    def horizontal_sigma_unaided(self) -> FloatArray | None:
         """Free-inertial horizontal 1-sigma, m, (n,) or None."""
         return self._hz(self.var_unaided)
 
-    def _update_at(self, t, which="true"):
+    def _update_at(self, t: float, which: str = "true") -> UpdateRecord | None:
         recs = self.updates if which == "true" else self.filter_updates
         for r in recs or ():
             if abs(r.time - t) <= TIME_TOL:
                 return r
         return None
 
-    def variance_at(self, t, which="true", side="prior"):
+    def variance_at(self, t: float, which: str = "true", side: str = "prior") -> FloatArray:
         """Variances (9,) at time t (an output time), SI^2.
 
         ``which``: ``"true"``, ``"filter"`` or ``"unaided"``; ``side``:
@@ -488,12 +517,12 @@ class KalmanResult:
                 return r.prior_var
         return src[j[0]]
 
-    def horizontal_at(self, t, which="true", side="prior"):
+    def horizontal_at(self, t: float, which: str = "true", side: str = "prior") -> float:
         """Horizontal 1-sigma (DRMS) at time t, m."""
         v = self.variance_at(t, which, side)
         return float(math.sqrt(max(v[0] + v[1], 0.0)))
 
-    def peak_horizontal(self, t, which="true"):
+    def peak_horizontal(self, t: float, which: str = "true") -> float:
         """Largest horizontal 1-sigma over ``[0, t]`` (output times and the
         values just before each update), m."""
         hz = {"true": self.horizontal_sigma, "filter": self.horizontal_sigma_filter,
@@ -506,7 +535,7 @@ class KalmanResult:
             vals += [r.prior_horizontal for r in recs or () if r.time <= t + TIME_TOL]
         return float(max(vals))
 
-    def summary(self, times=None):
+    def summary(self, times: Iterable[float] | None = None) -> list[SummaryRow]:
         """Rows (dicts) at ``times`` (default: the budget times kept in
         ``meta``): horizontal 1-sigma in m unaided, aided (true, before an
         update due then), the filter's belief, the peak up to then, and the
@@ -515,7 +544,7 @@ class KalmanResult:
         rows = []
         for t in times:
             v = self.variance_at(t)
-            row = {"time_s": float(t),
+            row: SummaryRow = {"time_s": float(t),
                    "unaided_m": self.horizontal_at(t, "unaided") if self.var_unaided is not None else None,
                    "aided_m": self.horizontal_at(t),
                    "filter_m": self.horizontal_at(t, "filter") if self.var_filter is not None else None,
@@ -525,7 +554,7 @@ class KalmanResult:
             rows.append(row)
         return rows
 
-    def _describe(self):
+    def _describe(self) -> str:
         parts = []
         for m in self.measurements:
             unit = "m/s" if m.kind == "zero_velocity" else "m"
@@ -536,7 +565,7 @@ class KalmanResult:
             parts.append(s)
         return "; ".join(parts)
 
-    def to_text(self, times=None):
+    def to_text(self, times: Iterable[float] | None = None) -> str:
         """Terminal table of :meth:`summary` (horizontal 1-sigma in m and n mile)."""
         rows = self.summary(times)
         lines = [f"Kalman analysis of {self.scenario!r}: {self._describe()}",
@@ -558,7 +587,7 @@ class KalmanResult:
         lines.append(f"{len(self.updates)} updates; method {self.method}")
         return "\n".join(lines) + "\n"
 
-    def to_markdown(self, times=None):
+    def to_markdown(self, times: Iterable[float] | None = None) -> str:
         """Markdown table of :meth:`summary`."""
         rows = self.summary(times)
         cols = ["t [h]", "unaided [m]", "aided [m]", "aided [n mile]"] + (["filter believes [m]"] if self.consider
@@ -577,7 +606,7 @@ class KalmanResult:
             lines.append("| " + " | ".join(cells) + " |")
         return "\n".join(lines) + "\n"
 
-    def to_csv(self, path=None):
+    def to_csv(self, path: str | os.PathLike[str] | None = None) -> str:
         """CSV over time: 1-sigma of the nine outputs (aided, true), the
         horizontal 1-sigma aided / filter / unaided (m)."""
         units = {"pos": "m", "vel": "m/s", "att": "rad"}
@@ -586,9 +615,9 @@ class KalmanResult:
             cols[f"{name}_sigma_{units[name[:3]]}"] = self.sigma[:, i]
         cols["pos_H_sigma_m"] = self.horizontal_sigma
         if self.var_filter is not None:
-            cols["pos_H_sigma_filter_m"] = self.horizontal_sigma_filter
+            cols["pos_H_sigma_filter_m"] = cast(FloatArray, self.horizontal_sigma_filter)
         if self.var_unaided is not None:
-            cols["pos_H_sigma_unaided_m"] = self.horizontal_sigma_unaided
+            cols["pos_H_sigma_unaided_m"] = cast(FloatArray, self.horizontal_sigma_unaided)
         buf = io.StringIO()
         wr = csv.writer(buf, lineterminator="\n")
         wr.writerow(list(cols))
@@ -601,7 +630,7 @@ class KalmanResult:
         return text
 
 
-def _fmt_time(t):
+def _fmt_time(t: float) -> str:
     if t >= 3600.0 and abs(t / 3600.0 - round(t / 3600.0)) < 1e-9:
         return f"{t / 3600.0:g} h"
     if t >= 60.0 and abs(t / 60.0 - round(t / 60.0)) < 1e-9:
@@ -609,7 +638,7 @@ def _fmt_time(t):
     return f"{t:g} s"
 
 
-def _describe_filter(fm):
+def _describe_filter(fm: FilterModel) -> str:
     if fm.is_truth:
         return "the true model (optimal filter)"
     parts = []
@@ -625,15 +654,16 @@ def _describe_filter(fm):
 
 
 # =================================================================== drivers
-def _times_for(scenario, times):
+def _times_for(scenario: Scenario, times: ArrayLike | None) -> FloatArray:
     base = scenario.output_times() if times is None else np.asarray(times, dtype=float)
     extra = [t for t in scenario.budget_times if t <= scenario.duration * (1 + 1e-12)] if times is None else []
     t = np.unique(np.concatenate([base, extra]))
     return t
 
 
-def kalman_scenario(scenario, aiding=None, times=None, unaided=True, formulation="psi", method="auto",
-                    step=None, quad_nodes=4, progress=None):
+def kalman_scenario(scenario: Scenario, aiding: Aiding | None = None, times: ArrayLike | None = None,
+                    unaided: bool = True, formulation: str = "psi", method: str = "auto", step: float | None = None,
+                    quad_nodes: int = 4, progress: Progress | None = None) -> KalmanResult:
     """Covariance analysis of a scenario aided by a Kalman filter.
 
     Parameters
@@ -658,7 +688,8 @@ def kalman_scenario(scenario, aiding=None, times=None, unaided=True, formulation
     sc = replace(scenario, aiding=aiding)        # validates the aiding against the scenario
     t = _times_for(sc, times)
     schedule = update_schedule(aiding, float(min(sc.duration, t[-1])))
-    kw = dict(formulation=formulation, method=method, step=step, quad_nodes=quad_nodes, progress=progress)
+    kw: dict[str, Any] = dict(formulation=formulation, method=method, step=step, quad_nodes=quad_nodes,
+                              progress=progress)
     truth = ErrorModel(sc, formulation)
     fm = aiding.filter
     var_f = flog = None
@@ -677,11 +708,11 @@ def kalman_scenario(scenario, aiding=None, times=None, unaided=True, formulation
         events, log = _consider_events(truth, schedule, aiding, gains, idx)
         res = propagate_scenario(sc, times=t, updates=events, **kw)
         consider = True
-    var, y, used = res.y_var, res.y, res.method
+    var, y, used = cast(FloatArray, res.y_var), res.y, res.method      # the covariance is propagated
     del res
     var_u = y_u = None
     if unaided:
-        ru = propagate_scenario(replace(sc, aiding=None), times=t, **kw)
+        ru = propagate_scenario(replace(sc, aiding=None), times=t, **kw)  # type: ignore[arg-type]  # (as above)
         var_u, y_u = ru.y_var, ru.y
         del ru
     summary = tuple(x for x in sc.budget_times if np.any(np.abs(t - x) <= TIME_TOL))
@@ -711,14 +742,14 @@ class FixIntervalTable:
     """
     scenario: str
     sigma: float
-    times: tuple
-    rows: list
+    times: tuple[float, ...]
+    rows: list[dict[str, Any]]
     filter: str = "the true model (optimal filter)"
 
-    def _label(self, r):
+    def _label(self, r: Mapping[str, Any]) -> str:
         return "none (free inertial)" if r["interval_s"] is None else f"every {_fmt_time(r['interval_s'])}"
 
-    def to_text(self):
+    def to_text(self) -> str:
         """Terminal table."""
         consider = any(r.get("filter_m") is not None for r in self.rows)
         lines = [f"{self.scenario!r}: horizontal 1-sigma (DRMS, m) with position fixes "
@@ -735,7 +766,7 @@ class FixIntervalTable:
             lines.append(s)
         return "\n".join(lines) + "\n"
 
-    def to_markdown(self):
+    def to_markdown(self) -> str:
         """Markdown table (m, and n mile for the last time)."""
         consider = any(r.get("filter_m") is not None for r in self.rows)
         cols = ["position fixes"] + [f"{_fmt_time(t)} [m]" for t in self.times] + [
@@ -752,8 +783,11 @@ class FixIntervalTable:
         return "\n".join(lines) + "\n"
 
 
-def fix_interval_table(scenario, intervals=(None, 86400.0, 43200.0, 28800.0, 14400.0, 7200.0, 3600.0),
-                       sigma=10.0, times=None, grid=600.0, filter_model=None, method="auto", progress=None):
+def fix_interval_table(scenario: Scenario,
+                       intervals: Sequence[float | None] = (None, 86400.0, 43200.0, 28800.0, 14400.0, 7200.0, 3600.0),
+                       sigma: float = 10.0, times: Iterable[float] | None = None, grid: float = 600.0,
+                       filter_model: FilterModel | None = None, method: str = "auto",
+                       progress: Callable[[int, int], object] | None = None) -> FixIntervalTable:
     """Horizontal 1-sigma of a scenario with periodic position fixes.
 
     Parameters
@@ -774,14 +808,15 @@ def fix_interval_table(scenario, intervals=(None, 86400.0, 43200.0, 28800.0, 144
     """
     times = tuple(sorted(float(t) for t in (scenario.budget_times if times is None else times)))
     end = max(times)
-    sc = replace(scenario, duration=max(scenario.duration, end), aiding=None)
+    sc = replace(scenario, duration=max(scenario.duration, end),
+                 aiding=None)  # type: ignore[arg-type]  # Scenario.aiding's annotation omits None
     tg = np.unique(np.concatenate([np.arange(0.0, end + 1e-9, grid), times]))
     fm = filter_model if filter_model is not None else FilterModel()
-    rows = []
+    rows: list[dict[str, Any]] = []
     for k, N in enumerate(intervals):
         if N is None:
             r = propagate_scenario(sc, times=tg, method=method)
-            hz = r.horizontal_sigma
+            hz = cast(FloatArray, r.horizontal_sigma)        # the covariance is propagated
             del r
             sig = tuple(float(hz[np.argmin(np.abs(tg - t))]) for t in times)
             rows.append({"interval_s": None, "sigma_m": sig, "peak_m": float(np.max(hz)), "filter_m": None,
