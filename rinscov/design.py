@@ -856,7 +856,8 @@ def _propagate_policy(schedule: JointSchedule, imus: Iterable[ImuErrors], policy
     sc = Scenario(name=f"{schedule.name}:{policy.name}", imus=tuple(imus), schedule=schedule, policy=policy,
                   latitude=float(latitude), duration=float(at), **scenario_kw)
     r = propagate_scenario(sc, times=np.array([float(at)]))
-    return r.y[-1, :2].copy(), r.y_var[-1, :2].copy()
+    y_var = cast(FloatArray, r.y_var)          # the covariance is propagated (the default)
+    return r.y[-1, :2].copy(), y_var[-1, :2].copy()
 
 
 def position_error(schedule: JointSchedule, imus: Iterable[ImuErrors], policy: Policy, at: float = 259200.0,
