@@ -24,27 +24,31 @@ is that of the nominal path, ``f_n = (2 omega_ie_n + omega_en_n) x v_n - g_n``.
 These are the same formulas as the linear model's vehicle motion.
 """
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, field, fields, is_dataclass
+from typing import Any, Self, TypeAlias, cast
 
 import numpy as np
 
-from ..checks import vector3
+from ..checks import FloatArray, vector3
 from ..errors import RinscovError
-from ..fusion import WeightedPolicy
+from ..fusion import Policy, WeightedPolicy
 from ..imu import ImuErrors
-from ..scenario import ScenarioError, VehicleMotion
+from ..scenario import Scenario, ScenarioError, VehicleMotion
 from ..schemes import FusionTable, JointSchedule, Scheme
 
 VERTICAL_MODES = ("fixed", "free")
 ALGORITHMS = {"two-sample": 2, "three-sample": 3}
 """Strapdown algorithms (see :mod:`rinscov.truth.strapdown`)."""
+JsonValue: TypeAlias = dict[str, "JsonValue"] | list["JsonValue"] | str | int | float | bool | None
+"""A JSON-ready value, as :func:`to_jsonable` returns."""
 
 
 class TruthConfigError(RinscovError):
     """A truth-simulation configuration that cannot be run."""
 
 
-def _finite(obj, names, what):
+def _finite(obj: object, names: Iterable[str], what: str) -> None:
     for k in names:
         v = getattr(obj, k)
         if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) or not math.isfinite(v):
@@ -61,7 +65,7 @@ class Motion(VehicleMotion):
     their stricter pitch limit.
     """
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         try:
             super().__post_init__()
         except ScenarioError as exc:
@@ -70,16 +74,16 @@ class Motion(VehicleMotion):
             raise TruthConfigError("|pitch| + |pitch_amplitude| must stay below 85 deg (Euler singularity)")
 
     @classmethod
-    def rest(cls, heading=0.0, pitch=0.0, roll=0.0):
+    def rest(cls, heading: float = 0.0, pitch: float = 0.0, roll: float = 0.0) -> Self:
         """At rest with a constant attitude."""
         return cls(heading=heading, pitch=pitch, roll=roll)
 
     @classmethod
-    def sailing(cls, heading, speed, **oscillation):
+    def sailing(cls, heading: float, speed: float, **oscillation: float) -> Self:
         """Constant course and speed, optionally with attitude oscillation."""
         return cls(heading=heading, speed=speed, **oscillation)
 
-    def vector(self):
+    def vector(self) -> FloatArray:
         """The 16 numbers the compiled kernels read (internal layout)."""
         w = [2.0 * math.pi / T for T in (self.yaw_period, self.pitch_period, self.roll_period)]
         return np.array([self.heading, self.pitch, self.roll, self.speed,
@@ -136,9 +140,9 @@ class TruthConfig:
         or the three-sample polynomial one (for vehicles whose attitude
         oscillates; see :mod:`rinscov.truth.strapdown`).
     """
-    imus: tuple
-    scheme: object = None
-    policy: object = "paper"
+    imus: tuple[ImuErrors, ...]
+    scheme: Scheme | JointSchedule | None = None
+    policy: Policy = "paper"
     lag: float = 0.0
     latitude: float = 0.0
     longitude: float = 0.0
@@ -148,18 +152,18 @@ class TruthConfig:
     output_interval: float = 1.0
     motion: Motion = field(default_factory=Motion)
     vertical: str = "fixed"
-    seed: object = None
+    seed: int | np.random.SeedSequence | None = None
     noise: bool = True
     quantum_gyro: float = 0.0
     quantum_accel: float = 0.0
-    initial_attitude_error: tuple = (0.0, 0.0, 0.0)
-    initial_velocity_error: tuple = (0.0, 0.0, 0.0)
-    initial_position_error: tuple = (0.0, 0.0, 0.0)
+    initial_attitude_error: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    initial_velocity_error: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    initial_position_error: tuple[float, float, float] = (0.0, 0.0, 0.0)
     quadrature_nodes: int = 4
     quadrature_subdivisions: int = 1
     algorithm: str = "two-sample"
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         imus = (self.imus,) if isinstance(self.imus, ImuErrors) else tuple(self.imus)
         object.__setattr__(self, "imus", imus)
         if not imus or not all(isinstance(i, ImuErrors) for i in imus):
@@ -214,36 +218,36 @@ class TruthConfig:
 
     # ------------------------------------------------------------ derived
     @property
-    def kind(self):
+    def kind(self) -> str:
         """``"joint"``, ``"single"`` or ``"strapdown"``."""
         if isinstance(self.scheme, JointSchedule):
             return "joint"
         return "single" if self.scheme is not None else "strapdown"
 
     @property
-    def n_imu(self):
+    def n_imu(self) -> int:
         return len(self.imus)
 
     @property
-    def n_samples(self):
+    def n_samples(self) -> int:
         return int(round(self.duration * self.sample_rate))
 
     @property
-    def output_every(self):
+    def output_every(self) -> int:
         """Samples per output interval."""
         return int(round(self.output_interval * self.sample_rate))
 
-    def replace(self, **changes):
+    def replace(self, **changes: Any) -> Self:
         """Copy with some fields changed (``dataclasses.replace``)."""
         from dataclasses import replace
         return replace(self, **changes)
 
-    def scaled(self, factor):
+    def scaled(self, factor: float) -> Self:
         """Copy with every IMU error term multiplied by ``factor``."""
         return self.replace(imus=tuple(i.scaled(factor) for i in self.imus))
 
     @classmethod
-    def from_scenario(cls, scenario, **overrides):
+    def from_scenario(cls, scenario: Scenario, **overrides: Any) -> Self:
         """Truth configuration of a linear-analysis scenario.
 
         ``scenario`` is read by attribute (``imus``, ``scheme``, ``schedule``,
@@ -252,13 +256,16 @@ class TruthConfig:
         replace any field (``sample_rate``, ``seed``, ...).
         """
         veh = scenario.vehicle
-        motion = Motion(**{f.name: getattr(veh, f.name, f.default) for f in fields(VehicleMotion)})
+        # every field of VehicleMotion has a (float) default
+        given = cast(dict[str, float], {f.name: getattr(veh, f.name, f.default) for f in fields(VehicleMotion)})
+        motion = Motion(**given)
         mode = getattr(scenario.vertical, "mode", scenario.vertical)
         if mode not in VERTICAL_MODES:
             raise TruthConfigError(f"the truth simulator has no {mode!r} vertical channel; "
                                    f"use one of {VERTICAL_MODES}")
         rot = scenario.schedule if getattr(scenario, "schedule", None) is not None else scenario.scheme
         init = scenario.initial
+        kw: dict[str, Any]
         kw = dict(imus=tuple(scenario.imus), scheme=rot, policy=scenario.policy,
                   latitude=scenario.latitude, longitude=scenario.longitude, height=scenario.height,
                   duration=scenario.duration, motion=motion, vertical=mode,
@@ -268,12 +275,12 @@ class TruthConfig:
         return cls(**kw)
 
 
-def to_jsonable(obj):
+def to_jsonable(obj: object) -> JsonValue:
     """Plain JSON-ready structure (dicts, lists, numbers, strings) of a
     configuration or any nested dataclass / array; dataclasses carry their
     type name under ``"type"``; non-finite floats become strings."""
     if is_dataclass(obj) and not isinstance(obj, type):
-        out = {"type": type(obj).__name__}
+        out: dict[str, JsonValue] = {"type": type(obj).__name__}
         for f in fields(obj):
             out[f.name] = to_jsonable(getattr(obj, f.name))
         return out
