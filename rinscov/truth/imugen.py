@@ -21,13 +21,20 @@ split at its roots (exact for a quadratic integrand; the error otherwise is
 of order ``dt^4`` times the third derivative, far below 1e-18 rad here).
 """
 import math
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
+from numpy.typing import NDArray
 
-from ..schemes import SchemeError
+from ..checks import FloatArray
+from ..schemes import JointSchedule, Scheme, SchemeError
 from . import _kernels as K
-from .config import TruthConfigError
+from .config import TruthConfig, TruthConfigError
+
+if TYPE_CHECKING:
+    from ..timeline import Timeline
 
 FIXED_SPAN = 1e300   # the "period" of a strapdown (non-rotating) mount, s
 
@@ -35,18 +42,18 @@ FIXED_SPAN = 1e300   # the "period" of a strapdown (non-rotating) mount, s
 @dataclass
 class MountArrays:
     """Mount kinematics of all IMUs of a run (layouts in :mod:`rinscov.truth._kernels`)."""
-    mfl: np.ndarray      # (m, 2) lag, period
-    mint: np.ndarray     # (m, 3) segments, frame code, first cycle of Fpow
-    pc: np.ndarray       # (m, K, 3, 5) pieces
-    geo: np.ndarray      # (m, K, 4, 3) C0 rows and axis
-    Fpow: np.ndarray     # (m, NC, 3, 3)
-    start: list          # initial (n, k, j) per IMU
+    mfl: FloatArray              # (m, 2) lag, period
+    mint: NDArray[np.int64]      # (m, 3) segments, frame code, first cycle of Fpow
+    pc: FloatArray               # (m, K, 3, 5) pieces
+    geo: FloatArray              # (m, K, 4, 3) C0 rows and axis
+    Fpow: FloatArray             # (m, NC, 3, 3)
+    start: list[tuple[int, int, int]]   # initial (n, k, j) per IMU
 
-    def kernel_args(self):
+    def kernel_args(self) -> tuple[FloatArray, NDArray[np.int64], FloatArray, FloatArray, FloatArray]:
         return self.mfl, self.mint, self.pc, self.geo, self.Fpow
 
 
-def mount_arrays(timelines, t_end, t_start=0.0):
+def mount_arrays(timelines: Sequence["Timeline | None"], t_end: float, t_start: float = 0.0) -> MountArrays:
     """Pack ``timelines`` (one :class:`Timeline` or ``None`` = fixed mount per
     IMU) for runs over ``[t_start, t_end]`` s, starting at ``t_start``."""
     m = len(timelines)
@@ -91,8 +98,8 @@ def mount_arrays(timelines, t_end, t_start=0.0):
                 base = tl.C_end if c >= 0 else tl.C_end.T
                 fp.append(np.linalg.matrix_power(base, abs(c)))
             fpows.append(np.stack(fp))
-        n0, k0, tau0 = tl.locate(np.array([t_start]))
-        k0 = int(k0[0])
+        n0, ks, tau0 = tl.locate(np.array([t_start]))
+        k0 = int(ks[0])
         j0 = 0
         for j in range(3):
             if tl.p_len[k0, j] > 0 and tl.p_start[k0, j] <= tau0[0]:
@@ -105,7 +112,7 @@ def mount_arrays(timelines, t_end, t_start=0.0):
     return MountArrays(mfl, mint, pc, geo, Fpow, start)
 
 
-def init_mount_state(mounts, kind, vf):
+def init_mount_state(mounts: MountArrays, kind: int, vf: FloatArray) -> tuple[NDArray[np.int64], FloatArray]:
     """Mount state ``(mst, ms)`` with every IMU on its piece at t = 0."""
     m = len(mounts.mfl)
     mst = np.zeros((m, 3), dtype=np.int64)
@@ -115,7 +122,7 @@ def init_mount_state(mounts, kind, vf):
     return mst, ms
 
 
-def mount_C_bp(mounts, mst, ms, imu, t):
+def mount_C_bp(mounts: MountArrays, mst: NDArray[np.int64], ms: FloatArray, imu: int, t: float) -> FloatArray:
     """``C_bp`` of ``imu`` at time ``t`` inside its current piece (3, 3)."""
     C = np.zeros((3, 3))
     th, _ = K.theta(imu, t, mst, ms, mounts.pc)
@@ -126,7 +133,7 @@ def mount_C_bp(mounts, mst, ms, imu, t):
 MAX_PHASE_PER_PART = 0.2   # rad of the fastest rate or oscillation phase per Gauss-Legendre part
 
 
-def subdivisions(config, timelines):
+def subdivisions(config: TruthConfig, timelines: Iterable["Timeline | None"]) -> int:
     """Gauss-Legendre parts per smooth piece: ``quadrature_subdivisions``,
     raised so that no part spans more than ``MAX_PHASE_PER_PART`` of the
     fastest attitude oscillation or mount rotation (the 4-node rule then errs
@@ -144,13 +151,13 @@ def subdivisions(config, timelines):
     return int(max(config.quadrature_subdivisions, need, 1))
 
 
-def gauss_legendre(n):
+def gauss_legendre(n: int) -> FloatArray:
     """Nodes (row 0) on [0, 1] and weights (row 1) summing to one, (2, n)."""
     x, w = np.polynomial.legendre.leggauss(n)
     return np.ascontiguousarray(np.stack([0.5 * (x + 1.0), 0.5 * w]))
 
 
-def vehicle_arrays(config):
+def vehicle_arrays(config: TruthConfig) -> tuple[int, FloatArray]:
     """``(kind, vf)``: motion kind (0 static: closed forms; 1 moving with a
     constant attitude; 2 oscillating) and the packed vehicle vector."""
     mo = config.motion
@@ -165,21 +172,21 @@ def vehicle_arrays(config):
     return kind, vf
 
 
-def timelines_of(config):
+def timelines_of(config: TruthConfig) -> list["Timeline | None"]:
     """One Timeline (or None for strapdown) per IMU, lags applied."""
     from ..fusion import Selector
     from ..timeline import Timeline
     try:
         if config.kind == "joint":
-            return list(Selector(config.scheme, config.policy).timelines)
+            return list(Selector(cast(JointSchedule, config.scheme), config.policy).timelines)
         if config.kind == "single":
-            return [Timeline(config.scheme, config.lag)]
+            return [Timeline(cast(Scheme, config.scheme), config.lag)]
     except SchemeError as exc:
         raise TruthConfigError(str(exc)) from None
     return [None]
 
 
-def rate_jump_at(timeline, t, eps=1e-9, threshold=1e-6):
+def rate_jump_at(timeline: "Timeline | None", t: float, eps: float = 1e-9, threshold: float = 1e-6) -> FloatArray:
     """Jump of the mount rate ``omega_bp_p`` at time ``t``, rad/s (3,):
     the difference of the rates ``eps`` after and before ``t`` where it
     exceeds ``threshold`` (rad/s); zero for a fixed mount and where the rate
@@ -191,7 +198,7 @@ def rate_jump_at(timeline, t, eps=1e-9, threshold=1e-6):
     return d if np.linalg.norm(d) > threshold else np.zeros(3)
 
 
-def prior_increments(config, imu, n_prior=2):
+def prior_increments(config: TruthConfig, imu: int, n_prior: int = 2) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Ideal increments of ``imu`` over the ``n_prior`` samples before t = 0
     and ``C_bp`` at their ends: ``(dtheta, dv, C_bp)``, (n_prior, 3) twice
     and (n_prior, 3, 3).  They prime the navigator's multi-sample terms."""
@@ -214,7 +221,8 @@ def prior_increments(config, imu, n_prior=2):
     return ideal[:, 0], ideal[:, 1], cbp
 
 
-def sensor_data(config, imu=0, n_samples=None, chunk=1 << 16):
+def sensor_data(config: TruthConfig, imu: int = 0, n_samples: int | None = None,
+                chunk: int = 1 << 16) -> dict[str, FloatArray]:
     """Ideal and measured increments of one IMU of ``config``.
 
     Parameters
