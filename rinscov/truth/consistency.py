@@ -4,8 +4,10 @@ reports; depends on nothing else of the truth simulator."""
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 from scipy import stats
 
+from ..checks import FloatArray
 from ..errors import RinscovError
 
 
@@ -27,16 +29,16 @@ class NeesResult:
         (``chi2(N d) / N`` quantiles)
     consistent : bool or (T,) bool, the mean lies within the bounds
     """
-    values: np.ndarray
-    mean: object
+    values: FloatArray
+    mean: float | FloatArray
     dof: int
     n_runs: int
     lower: float
     upper: float
-    consistent: object
+    consistent: np.bool_ | NDArray[np.bool_]
 
 
-def nees(samples, covariance, alpha=0.05):
+def nees(samples: ArrayLike, covariance: ArrayLike, alpha: float = 0.05) -> NeesResult:
     """Normalised estimation error squared ``x^T P^-1 x`` of zero-mean
     samples against a reference covariance, with chi-square bounds.
 

@@ -35,9 +35,11 @@ A joint run draws an IMU's white noise only for the samples that use it.
 from dataclasses import dataclass, replace
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
+from ..checks import FloatArray
 from ..imu import ImuErrors, SensorErrors
-from .config import TruthConfigError
+from .config import TruthConfig, TruthConfigError
 
 
 @dataclass
@@ -49,19 +51,19 @@ class ErrorArrays:
     (misalignment with the symmetric scale factor on the diagonal);
     ``ept[m, s]``: correlation time (s), quantum (rad or m/s).
     """
-    ep: np.ndarray       # (m, 2, 9, 3)
-    ept: np.ndarray      # (m, 2, 2)
+    ep: FloatArray       # (m, 2, 9, 3)
+    ept: FloatArray      # (m, 2, 2)
 
-    def kernel_args(self):
+    def kernel_args(self) -> tuple[FloatArray, FloatArray]:
         return self.ep, self.ept
 
 
-def active_imus(config):
+def active_imus(config: TruthConfig) -> tuple[ImuErrors, ...]:
     """The IMU sets a run uses (noise terms dropped when ``config.noise`` is False)."""
     return tuple(i if config.noise else i.without_noise() for i in config.imus)
 
 
-def error_arrays(config):
+def error_arrays(config: TruthConfig) -> ErrorArrays:
     """:class:`ErrorArrays` of the active IMUs of a truth ``config``: their
     error coefficients in the kernels' layout, with the configuration's
     gyro and accelerometer quanta.
@@ -79,7 +81,7 @@ def error_arrays(config):
     return ErrorArrays(ep, ept)
 
 
-def root_seed(config):
+def root_seed(config: TruthConfig) -> np.random.SeedSequence:
     """The run's SeedSequence (fresh entropy when ``config.seed`` is None)."""
     s = config.seed
     return s if isinstance(s, np.random.SeedSequence) else np.random.SeedSequence(s)
@@ -99,7 +101,7 @@ class NoiseStreams:
         :func:`rinscov.truth._kernels.draw_normals`).
     """
 
-    def __init__(self, config, seed_sequence):
+    def __init__(self, config: TruthConfig, seed_sequence: np.random.SeedSequence) -> None:
         imus = active_imus(config)
         self.imus = imus
         self.generators = tuple(np.random.Generator(np.random.PCG64(c))
@@ -117,15 +119,15 @@ class NoiseStreams:
                 self.sst[m, 0, 0] = g.bias_instability * z[:3]
                 self.sst[m, 1, 0] = f.bias_instability * z[3:]
 
-    def kernel_args(self):
+    def kernel_args(self) -> tuple[FloatArray, tuple[np.random.Generator, ...], NDArray[np.int64]]:
         return self.sst, self.generators, self.need
 
 
-def draw_sensor(se, rng, draw="normal"):
+def draw_sensor(se: SensorErrors, rng: np.random.Generator, draw: str = "normal") -> SensorErrors:
     """A random realisation of the constant terms of ``se``: each value is
     used as a sigma (``draw="normal"``: value * N(0, 1)) or as a magnitude with
     a random sign (``draw="sign"``); the noise terms are kept."""
-    def d(x):
+    def d(x: ArrayLike) -> FloatArray:
         x = np.asarray(x, dtype=float)
         z = rng.standard_normal(x.shape) if draw == "normal" else rng.choice((-1.0, 1.0), size=x.shape)
         return x * z
@@ -136,12 +138,12 @@ def draw_sensor(se, rng, draw="normal"):
     return replace(se, bias=d(se.bias), scale=d(se.scale), asym=d(se.asym), misalignment=mis)
 
 
-def draw_errors(imu: ImuErrors, rng, draw="normal"):
+def draw_errors(imu: ImuErrors, rng: np.random.Generator, draw: str = "normal") -> ImuErrors:
     """Random realisation of an IMU set (see :func:`draw_sensor`)."""
     return replace(imu, gyro=draw_sensor(imu.gyro, rng, draw), accel=draw_sensor(imu.accel, rng, draw))
 
 
-def parameter_vector(imu: ImuErrors):
+def parameter_vector(imu: ImuErrors) -> FloatArray:
     """The 30 constant parameters (gyro then accel, rinscov.imu.PARAMETERS order)."""
     return np.concatenate([imu.gyro.deterministic, imu.accel.deterministic])
 

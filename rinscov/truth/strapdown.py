@@ -45,20 +45,23 @@ rotated by ``-phi`` from the truth; Titterton & Weston's convention):
 ``phi = -log(C_comp C_true^T)``.
 """
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
+from ..checks import FloatArray
 from ..frames import rotvec_to_dcm
 from . import _kernels as K
+from .config import TruthConfig
 
 
-def dcm_to_quat(C):
+def dcm_to_quat(C: ArrayLike) -> FloatArray:
     """Scalar-first unit quaternion of DCM ``C`` (3, 3)."""
     x, y, z, w = Rotation.from_matrix(C).as_quat()
     q = np.array([w, x, y, z])
     return q if w >= 0 else -q
 
 
-def initial_state(config, vf, C_bp0=None):
+def initial_state(config: TruthConfig, vf: FloatArray, C_bp0: FloatArray | None = None) -> FloatArray:
     """Navigation state vector (see :func:`~rinscov.truth._kernels.nav_step`)
     at t = 0: truth plus the configured initial errors.
 
