@@ -13,14 +13,23 @@ import datetime
 import json
 import os
 import platform
+from collections.abc import Hashable, Iterable, Mapping
 from dataclasses import dataclass, field
 from importlib import metadata as _ilm
+from typing import TYPE_CHECKING, Any, Literal, Self
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..atomic import atomic_write
+from ..checks import FloatArray
 from ..errors import RinscovError
-from .config import to_jsonable
+from .config import TruthConfig, to_jsonable
+
+if TYPE_CHECKING:
+    import xarray as xr
+
+    from .consistency import NeesResult
 
 AXES = ("E", "N", "U")
 STATES = ("pos_E", "pos_N", "pos_U", "vel_E", "vel_N", "vel_U", "att_E", "att_N", "att_U")
@@ -32,14 +41,14 @@ class ResultFileError(RinscovError):
     """A result file that cannot be written or read."""
 
 
-def _version(pkg):
+def _version(pkg: str) -> str:
     try:
         return _ilm.version(pkg)
     except _ilm.PackageNotFoundError:
         return "not installed"
 
 
-def versions():
+def versions() -> dict[str, str]:
     """Versions of rinscov and of the libraries that shape the numbers."""
     from .. import __version__
     out = {"rinscov": __version__, "python": platform.python_version()}
@@ -48,9 +57,9 @@ def versions():
     return out
 
 
-def run_metadata(config, seed_sequence, **extra):
+def run_metadata(config: TruthConfig, seed_sequence: np.random.SeedSequence, **extra: object) -> dict[str, Any]:
     """Metadata dict of a run: configuration, seed, versions, time stamp."""
-    md = {"config": to_jsonable(config),
+    md: dict[str, Any] = {"config": to_jsonable(config),
           "seed_entropy": str(seed_sequence.entropy),
           "seed_spawn_key": list(int(k) for k in seed_sequence.spawn_key),
           "versions": versions(),
@@ -59,25 +68,25 @@ def run_metadata(config, seed_sequence, **extra):
     return md
 
 
-def _format(path):
+def _format(path: str | os.PathLike[str]) -> str:
     ext = os.path.splitext(os.fspath(path))[1].lower()
     if ext not in FORMATS:
         raise ResultFileError(f"{path}: unknown result format {ext!r}; use one of {', '.join(FORMATS)}")
     return ext
 
 
-def netcdf_engine():
+def netcdf_engine() -> Literal["h5netcdf", "scipy"]:
     """``"h5netcdf"`` (NetCDF-4) when its HDF5 backend h5py imports, else
     ``"scipy"`` (NetCDF-3)."""
     import importlib.util
     return "h5netcdf" if importlib.util.find_spec("h5py") is not None else "scipy"
 
 
-def _write_netcdf(ds, tmp):
+def _write_netcdf(ds: "xr.Dataset", tmp: str) -> None:
     ds.to_netcdf(tmp, engine=netcdf_engine())
 
 
-def _write_mat(d, tmp):
+def _write_mat(d: Mapping[str, Any], tmp: str) -> None:
     from scipy.io import savemat
     savemat(tmp, d, do_compression=True)
 
@@ -96,24 +105,24 @@ class TruthResult:
     lat_error, lon_error : (n,) rad
     metadata : dict (configuration, seeds, versions, wall time)
     """
-    time: np.ndarray
-    position_error: np.ndarray
-    velocity_error: np.ndarray
-    attitude_error: np.ndarray
-    lat_error: np.ndarray
-    lon_error: np.ndarray
-    metadata: dict = field(default_factory=dict)
+    time: FloatArray
+    position_error: FloatArray
+    velocity_error: FloatArray
+    attitude_error: FloatArray
+    lat_error: FloatArray
+    lon_error: FloatArray
+    metadata: dict[str, Any] = field(default_factory=dict)
 
     @property
-    def states(self):
+    def states(self) -> FloatArray:
         """(n, 9) position, velocity, attitude errors in :data:`STATES` order."""
         return np.concatenate([self.position_error, self.velocity_error, self.attitude_error], axis=1)
 
-    def horizontal_position_error(self):
+    def horizontal_position_error(self) -> FloatArray:
         """Horizontal position error magnitude, m, (n,)."""
         return np.hypot(self.position_error[:, 0], self.position_error[:, 1])
 
-    def to_xarray(self):
+    def to_xarray(self) -> "xr.Dataset":
         import xarray as xr
         ax = {"time": ("time", self.time, {"units": "s"}), "axis": ("axis", list(AXES))}
         ds = xr.Dataset(
@@ -127,13 +136,13 @@ class TruthResult:
         ds.attrs.update({"title": "rinscov truth simulation", "metadata_json": json.dumps(self.metadata)})
         return ds
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         return {"time": self.time, "position_error": self.position_error,
                 "velocity_error": self.velocity_error, "attitude_error": self.attitude_error,
                 "lat_error": self.lat_error, "lon_error": self.lon_error,
                 "metadata_json": json.dumps(self.metadata)}
 
-    def save(self, path):
+    def save(self, path: str | os.PathLike[str]) -> None:
         """Write to ``path`` (``.nc`` or ``.mat``), atomically."""
         if _format(path) == ".nc":
             ds = self.to_xarray()
@@ -143,14 +152,14 @@ class TruthResult:
             atomic_write(path, lambda tmp: _write_mat(d, tmp))
 
     @classmethod
-    def load(cls, path):
+    def load(cls, path: str | os.PathLike[str]) -> Self:
         """Read a file written by :meth:`save`."""
         d = _read(path)
         return cls(**{k: d[k] for k in ("time", "position_error", "velocity_error", "attitude_error",
                                         "lat_error", "lon_error")}, metadata=d["metadata"])
 
 
-def _read(path):
+def _read(path: str | os.PathLike[str]) -> dict[Hashable, Any]:
     ext = _format(path)
     if not os.path.exists(path):
         raise ResultFileError(f"{path}: no such file")
@@ -192,21 +201,21 @@ class MonteCarloResult:
         (gyro then accel, :data:`rinscov.imu.PARAMETERS` order each)
     metadata : dict
     """
-    time: np.ndarray
-    errors: np.ndarray
-    parameters: np.ndarray
-    metadata: dict = field(default_factory=dict)
+    time: FloatArray
+    errors: FloatArray
+    parameters: FloatArray
+    metadata: dict[str, Any] = field(default_factory=dict)
 
     @property
-    def n_runs(self):
+    def n_runs(self) -> int:
         return self.errors.shape[0]
 
     @property
-    def final(self):
+    def final(self) -> FloatArray:
         """(n_runs, 9) errors at the last output time."""
         return self.errors[:, -1]
 
-    def covariance(self, index=-1, about_mean=False):
+    def covariance(self, index: int = -1, about_mean: bool = False) -> FloatArray:
         """Sample covariance of the errors at output ``index`` (9, 9).
 
         About zero by default (the drawn errors have zero mean, so this is
@@ -218,18 +227,19 @@ class MonteCarloResult:
             return np.cov(x, rowvar=False)
         return x.T @ x / len(x)
 
-    def covariance_series(self):
+    def covariance_series(self) -> FloatArray:
         """(n_t, 9, 9) sample covariance about zero at every output time."""
         return np.einsum("rti,rtj->tij", self.errors, self.errors) / self.n_runs
 
-    def nees(self, reference, index=-1, states=None, alpha=0.05):
+    def nees(self, reference: ArrayLike, index: int = -1, states: Iterable[str | int] | None = None,
+             alpha: float = 0.05) -> "NeesResult":
         """NEES consistency of the final (or ``index``) errors against a
         reference covariance (see :func:`rinscov.truth.consistency.nees`)."""
         from .consistency import nees
         sel = list(range(9)) if states is None else [STATES.index(s) if isinstance(s, str) else s for s in states]
         return nees(self.errors[:, index][:, sel], reference, alpha=alpha)
 
-    def to_xarray(self):
+    def to_xarray(self) -> "xr.Dataset":
         import xarray as xr
         ds = xr.Dataset(
             {"errors": (("run", "time", "state"), self.errors),
@@ -240,7 +250,7 @@ class MonteCarloResult:
                          "units": "pos m, vel m/s, att rad"})
         return ds
 
-    def save(self, path):
+    def save(self, path: str | os.PathLike[str]) -> None:
         """Write to ``path`` (``.nc`` or ``.mat``), atomically."""
         if _format(path) == ".nc":
             ds = self.to_xarray()
@@ -251,6 +261,6 @@ class MonteCarloResult:
             atomic_write(path, lambda tmp: _write_mat(d, tmp))
 
     @classmethod
-    def load(cls, path):
+    def load(cls, path: str | os.PathLike[str]) -> Self:
         d = _read(path)
         return cls(time=d["time"], errors=d["errors"], parameters=d["parameters"], metadata=d["metadata"])
