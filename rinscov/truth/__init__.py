@@ -35,6 +35,8 @@ API
 ``monte_carlo(config, n_runs, workers=None, scheduler=None, progress=None, seed=None)``
 ``cross_check(config, time, position_en, attitude) -> CrossCheck``
 """
+from typing import Any
+
 from .config import ALGORITHMS, VERTICAL_MODES, Motion, TruthConfig, TruthConfigError
 from .results import STATES, MonteCarloResult, ResultFileError, TruthResult
 from .simulate import simulate
@@ -44,7 +46,7 @@ __all__ = ["ALGORITHMS", "VERTICAL_MODES", "Motion", "TruthConfig", "TruthConfig
            "cross_check", "CrossCheck", "sensor_data"]
 
 
-def __getattr__(name):
+def __getattr__(name: str) -> Any:
     # the Monte Carlo, cross-check and data helpers load on first use
     if name == "monte_carlo":
         from .montecarlo import monte_carlo

@@ -13,17 +13,20 @@ The comparison with the independently written ``python-ins`` mechanisation
 lives with the tests (``tests/pyins_reference.py``): python-ins is a test
 dependency, not a dependency of rinscov.
 """
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
+from ..checks import FloatArray
 from ..earth import ARCSEC
-from .config import TruthConfigError
+from .config import TruthConfig, TruthConfigError
 from .results import TruthResult
 from .simulate import simulate
 
 
-def _interp(t, t_src, y):
+def _interp(t: FloatArray, t_src: FloatArray, y: ArrayLike) -> FloatArray:
     y = np.asarray(y, dtype=float)
     return np.stack([np.interp(t, t_src, y[:, i]) for i in range(y.shape[1])], axis=1)
 
@@ -43,21 +46,21 @@ class CrossCheck:
     ok : bool
     truth : TruthResult
     """
-    time: np.ndarray
-    truth_position: np.ndarray
-    linear_position: np.ndarray
-    truth_attitude: np.ndarray
-    linear_attitude: np.ndarray
-    position_difference: np.ndarray
-    position_tolerance: np.ndarray
-    attitude_difference: np.ndarray
-    attitude_tolerance: np.ndarray
-    position_ok: np.ndarray
-    attitude_ok: np.ndarray
+    time: FloatArray
+    truth_position: FloatArray
+    linear_position: FloatArray
+    truth_attitude: FloatArray
+    linear_attitude: FloatArray
+    position_difference: FloatArray
+    position_tolerance: FloatArray
+    attitude_difference: FloatArray
+    attitude_tolerance: FloatArray
+    position_ok: NDArray[np.bool_]
+    attitude_ok: NDArray[np.bool_]
     ok: bool
     truth: TruthResult
 
-    def table(self):
+    def table(self) -> str:
         """Plain-text table: quantity, max |truth|, max |difference|, tolerance, pass."""
         rows = ["quantity   max|truth|     max|diff|      tolerance      ok"]
         for i, ax in enumerate("EN"):
@@ -71,8 +74,10 @@ class CrossCheck:
         return "\n".join(rows)
 
 
-def cross_check(config, time, position_en, attitude, rtol=0.01, position_atol=10.0,
-                attitude_atol=0.05 * ARCSEC, progress=None, truth=None):
+def cross_check(config: TruthConfig, time: ArrayLike, position_en: ArrayLike, attitude: ArrayLike,
+                rtol: float = 0.01, position_atol: float = 10.0, attitude_atol: float = 0.05 * ARCSEC,
+                progress: Callable[[int, int], object] | None = None,
+                truth: TruthResult | None = None) -> CrossCheck:
     """Compare a deterministic truth run with a linear prediction.
 
     Parameters
@@ -125,14 +130,15 @@ class Linearity:
     ``relative`` = max |residual[0]| / max |x(2 s)| per state.
     """
     scale: float
-    time: np.ndarray
-    states: np.ndarray
-    residual: np.ndarray
-    ratio: np.ndarray
-    relative: np.ndarray
+    time: FloatArray
+    states: FloatArray
+    residual: FloatArray
+    ratio: FloatArray
+    relative: FloatArray
 
 
-def linearity(config, scale=1.0, progress=None):
+def linearity(config: TruthConfig, scale: float = 1.0,
+              progress: Callable[[int, int], object] | None = None) -> Linearity:
     """Runs of ``config`` with every error multiplied by ``scale``, ``2 scale``
     and ``4 scale`` (no noise); see :class:`Linearity`."""
     base = config.replace(noise=False)

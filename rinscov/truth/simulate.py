@@ -6,11 +6,15 @@ only sets how often ``progress`` is called and how many normals are held in
 memory; the output does not depend on it).
 """
 import time as _time
+from collections.abc import Callable
+from typing import cast
 
 import numpy as np
 
+from ..checks import FloatArray
+from ..schemes import JointSchedule
 from . import _kernels as K
-from .config import ALGORITHMS, TruthConfigError
+from .config import ALGORITHMS, TruthConfig, TruthConfigError
 from .imugen import (
     gauss_legendre,
     init_mount_state,
@@ -30,10 +34,10 @@ CHUNK = 1 << 16
 ALIGN_TOL = 1e-6     # samples: how far a fusion switch may sit from the sample grid
 
 
-def _selector_arrays(config, sample_rate):
+def _selector_arrays(config: TruthConfig, sample_rate: float) -> tuple[FloatArray, FloatArray, float]:
     """Fusion pieces of a joint schedule, checked against the sample grid."""
     from ..fusion import Selector
-    sel = Selector(config.scheme, config.policy)
+    sel = Selector(cast(JointSchedule, config.scheme), config.policy)       # a joint run
     T = sel.period
     for a, _, _ in sel.pieces + ((T, T, None),):
         x = a * sample_rate
@@ -49,7 +53,7 @@ def _selector_arrays(config, sample_rate):
 class _Run:
     """Everything the compiled loop needs for one configuration."""
 
-    def __init__(self, config, seed_sequence=None):
+    def __init__(self, config: TruthConfig, seed_sequence: np.random.SeedSequence | None = None) -> None:
         self.config = config
         self.fs = float(config.sample_rate)
         self.kind, self.vf = vehicle_arrays(config)
@@ -80,7 +84,7 @@ class _Run:
         K.record(self.out, 0, 0.0, self.mode, self.kind, self.vf, self.nav, self.truth, self.mst, self.ms,
                  mo.mint, mo.pc, mo.geo, np.zeros((4, 3, 3)))
 
-    def _prime(self):
+    def _prime(self) -> None:
         """Give the navigator the ideal increments of the two samples before
         t = 0, so that its multi-sample coning and sculling terms start
         without a transient; a mount-rate jump at t = 0 is remapped as at any
@@ -94,7 +98,7 @@ class _Run:
             w_before = tls[0].omega_bp_p(np.array([-1e-9]))[0] if tls[0] is not None else np.zeros(3)
         else:
             from ..fusion import Selector
-            w = Selector(c.scheme, c.policy).weights((np.arange(-2, 0) + 0.5) / self.fs)
+            w = Selector(cast(JointSchedule, c.scheme), c.policy).weights((np.arange(-2, 0) + 0.5) / self.fs)
             th, dv = np.zeros((2, 3)), np.zeros((2, 3))
             for m in range(c.n_imu):
                 if np.any(w[:, m] > 0):
@@ -107,7 +111,7 @@ class _Run:
         if np.any(jump != 0.0):
             K.remap_history(self.nav, *jump, *w_before, 1.0 / self.fs)
 
-    def step(self, i0, n):
+    def step(self, i0: int, n: int) -> None:
         c = self.config
         if i0 < 0 or n < 0 or i0 + n > c.n_samples:
             raise ValueError(f"samples {i0}..{i0 + n} lie outside the run (0..{c.n_samples})")
@@ -117,7 +121,8 @@ class _Run:
               self.nsub, ALGORITHMS[c.algorithm], c.output_every, self.out, self.orow)
 
 
-def simulate(config, progress=None, chunk=CHUNK, _seed_sequence=None):
+def simulate(config: TruthConfig, progress: Callable[[int, int], object] | None = None, chunk: int = CHUNK,
+             _seed_sequence: np.random.SeedSequence | None = None) -> TruthResult:
     """Run the nonlinear truth simulation of ``config``.
 
     Parameters
