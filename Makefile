@@ -1,6 +1,6 @@
 # Two commands do everything on a fresh machine (only python3, pip, make, gcc):
 #   make report   set up .venv and write the paper report to reports/paper/
-#   make test     set up .venv and run the import contracts, the linter and the tests
+#   make test     set up .venv and run the import contracts, the linter, the type checker and the tests
 PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
@@ -17,6 +17,7 @@ $(STAMP): setup.cfg pyproject.toml
 test: $(STAMP)
 	$(BIN)/lint-imports
 	$(BIN)/ruff check rinscov tests scripts
+	$(BIN)/mypy
 	$(BIN)/python -m pytest
 
 report: $(STAMP)
