@@ -1,6 +1,6 @@
 # Two commands do everything on a fresh machine (only python3, pip, make, gcc):
 #   make report   set up .venv and write the paper report to reports/paper/
-#   make test     set up .venv and run the import contracts, the linter and the tests
+#   make test     set up .venv and run the import contracts, the linter, the type checker and the tests
 #   make test-floors  the import contracts and the tests in .venv-floors, every
 #                 dependency at its declared minimum version (CI runs both)
 PY ?= python3
@@ -23,6 +23,7 @@ $(STAMP): setup.cfg pyproject.toml
 test: $(STAMP)
 	$(BIN)/lint-imports
 	$(BIN)/ruff check rinscov tests scripts
+	$(BIN)/mypy
 	$(BIN)/python -m pytest
 
 # Every install_requires entry at exactly its floor (constraints/floors.txt);

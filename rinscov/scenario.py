@@ -65,7 +65,7 @@ import numpy as np
 from .checks import vector3
 from .errors import RinscovError
 from .frames import dcm_from_euler_enu
-from .fusion import Selector, policy_names
+from .fusion import Policy, Selector, policy_names
 from .imu import ImuErrors
 from .schemes import FusionTable, JointSchedule, Scheme
 
@@ -277,9 +277,9 @@ class Measurement:
     kind: str
     sigma: float
     interval: float
-    start: float = None
-    end: float = None
-    filter_sigma: float = None
+    start: float | None = None
+    end: float | None = None
+    filter_sigma: float | None = None
 
     def __post_init__(self):
         if self.kind not in AIDING_KINDS:
@@ -342,10 +342,10 @@ class FilterModel:
     initial : InitialErrors or None, the initial 1-sigma the filter assumes
         (None: the scenario's)
     """
-    imus: tuple = None
+    imus: tuple[ImuErrors, ...] | None = None
     sigma_scale: float = 1.0
-    ignores: tuple = ()
-    initial: InitialErrors = None
+    ignores: tuple[str, ...] = ()
+    initial: InitialErrors | None = None
 
     def __post_init__(self):
         if self.imus is not None:
@@ -435,9 +435,9 @@ class Scenario:
     """
     name: str
     imus: tuple
-    scheme: Scheme = None
-    schedule: JointSchedule = None
-    policy: object = "paper"
+    scheme: Scheme | None = None
+    schedule: JointSchedule | None = None
+    policy: Policy = "paper"
     latitude: float = 0.0
     longitude: float = 0.0
     height: float = 0.0
@@ -446,11 +446,11 @@ class Scenario:
     vehicle: VehicleMotion = field(default_factory=VehicleMotion)
     vertical: VerticalChannel = field(default_factory=VerticalChannel)
     initial: InitialErrors = field(default_factory=InitialErrors)
-    output_step: float = None
+    output_step: float | None = None
     budget_times: tuple = DEFAULT_BUDGET_TIMES
     gauss_markov: bool = True
     description: str = ""
-    aiding: Aiding = None
+    aiding: Aiding | None = None
 
     def __post_init__(self):
         imus = tuple(self.imus) if not isinstance(self.imus, ImuErrors) else (self.imus,)

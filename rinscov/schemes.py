@@ -7,10 +7,13 @@ IMU mount; a :class:`JointSchedule` is several schemes run together with lags
 :mod:`rinscov.io.modelfiles`.
 """
 import math
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
+from typing import Any, cast
 
 import numpy as np
 
+from .checks import FloatArray
 from .errors import RinscovError
 from .frames import rotation
 
@@ -52,9 +55,9 @@ class Rotate:
     rate: float
     accel: float = math.inf
     label: str = ""
-    frame: str = None
+    frame: str | None = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if self.frame not in (None, "p", "b"):
             raise SchemeError(f"rotation frame must be 'p', 'b' or unset, got {self.frame!r}", key="frame")
         if self.axis not in AXIS_NAMES:
@@ -71,7 +74,7 @@ class Rotate:
             raise SchemeError(f"angular acceleration must be positive, got {self.accel!r}", key="accel")
 
     @property
-    def profile(self):
+    def profile(self) -> tuple[float, float, float]:
         """``(t_acc, t_cruise, peak_rate)``: acceleration time, s; constant-rate
         time, s; peak rate reached, rad/s (triangular profile when the angle is
         too short to reach ``rate``)."""
@@ -89,7 +92,7 @@ class Rotate:
         return t_acc, 0.0, self.accel * t_acc
 
     @property
-    def duration(self):
+    def duration(self) -> float:
         """Segment duration, s."""
         t_acc, t_cru, _ = self.profile
         return 2.0 * t_acc + t_cru
@@ -111,9 +114,9 @@ class Stop:
     """
     duration: float
     label: str = ""
-    symbol: str = None
+    symbol: str | None = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         d = self.duration
         if not isinstance(d, (int, float)):
             raise SchemeError(f"stop duration must be a number, got {d!r}")
@@ -139,8 +142,8 @@ class Cancellation:
     tolerance : float
         Largest relative residual accepted (dimensionless).
     """
-    rest: tuple = ()
-    coupling: tuple = ()
+    rest: tuple[str, ...] = ()
+    coupling: tuple[str, ...] = ()
     tolerance: float = 1e-9
 
 
@@ -162,13 +165,13 @@ class Scheme:
     description : str
     """
     name: str
-    segments: tuple
+    segments: tuple[Rotate | Stop, ...]
     axes_frame: str = "p"
     closed: bool = True
     cancels: Cancellation = field(default_factory=Cancellation)
     description: str = ""
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if self.axes_frame not in ("p", "b"):
             raise SchemeError(f"axes_frame must be 'p' or 'b', got {self.axes_frame!r}")
         if len(self.segments) == 0:
@@ -182,7 +185,7 @@ class Scheme:
                 raise SchemeError(f"scheme {self.name!r} is declared closed but its cycle does not "
                                   f"return the mount to its start (max |C_end - I| = {err:.3g})")
 
-    def end_attitude(self):
+    def end_attitude(self) -> FloatArray:
         """``C_bp`` at the end of one cycle started from ``C_bp = I`` (3, 3):
         the product of the rotations (dwells do not matter)."""
         C = np.eye(3)
@@ -194,38 +197,38 @@ class Scheme:
         return C
 
     @property
-    def symbols(self):
+    def symbols(self) -> tuple[str, ...]:
         """Names of dwells still to be derived, in order of appearance."""
-        out = []
+        out: list[str] = []
         for s in self.segments:
             if isinstance(s, Stop) and math.isnan(s.duration) and s.symbol not in out:
-                out.append(s.symbol)
+                out.append(cast(str, s.symbol))         # a stop without a duration has a symbol
         return tuple(out)
 
     @property
-    def resolved(self):
+    def resolved(self) -> bool:
         """True when every duration is known."""
         return not self.symbols
 
-    def with_dwells(self, values):
+    def with_dwells(self, values: Mapping[str, float]) -> "Scheme":
         """Scheme with the symbolic dwells replaced by ``values`` (dict, s)."""
-        segs = []
+        segs: list[Rotate | Stop] = []
         for s in self.segments:
             if isinstance(s, Stop) and s.symbol in values and math.isnan(s.duration):
-                segs.append(replace(s, duration=float(values[s.symbol])))
+                segs.append(replace(s, duration=float(values[cast(str, s.symbol)])))
             else:
                 segs.append(s)
         return replace(self, segments=tuple(segs))
 
     @property
-    def period(self):
+    def period(self) -> float:
         """Cycle duration, s."""
         if not self.resolved:
             raise SchemeError(f"scheme {self.name!r} has underived dwells {self.symbols}")
         return float(math.fsum(s.duration for s in self.segments))
 
     @property
-    def rotation_axes(self):
+    def rotation_axes(self) -> list[str]:
         """Set of axis names the scheme rotates about."""
         return sorted({s.axis for s in self.segments if isinstance(s, Rotate)})
 
@@ -238,7 +241,7 @@ class FusionTable:
     of the schedule (IMU 0's cycle start); the rows must tile the cycle.
     """
     name: str
-    rows: tuple
+    rows: tuple[tuple[int, float, float], ...]
     description: str = ""
 
 
@@ -263,14 +266,14 @@ class JointSchedule:
         The fusion policies under which ``cancels`` is claimed.
     """
     name: str
-    schemes: tuple
-    lags: tuple
-    tables: tuple = ()
+    schemes: tuple[Scheme, ...]
+    lags: tuple[float, ...]
+    tables: tuple[FusionTable, ...] = ()
     description: str = ""
     cancels: Cancellation = field(default_factory=Cancellation)
-    cancels_policies: tuple = ("paper",)
+    cancels_policies: tuple[str, ...] = ("paper",)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if len(self.schemes) < 2:
             raise SchemeError("a joint schedule needs at least two IMUs")
         if len(self.lags) != len(self.schemes):
@@ -280,10 +283,10 @@ class JointSchedule:
             raise SchemeError(f"the IMUs of a joint schedule must share one period, got {periods} s")
 
     @property
-    def period(self):
+    def period(self) -> float:
         return self.schemes[0].period
 
-    def table(self, name):
+    def table(self, name: str) -> FusionTable:
         for t in self.tables:
             if t.name == name:
                 return t
@@ -291,7 +294,8 @@ class JointSchedule:
                           f"it has {[t.name for t in self.tables]}")
 
 
-def from_psins_rows(rows, name="psins", axes_frame="p", **kw):
+def from_psins_rows(rows: Iterable[Sequence[str | float]], name: str = "psins", axes_frame: str = "p",
+                    **kw: Any) -> Scheme:
     """Scheme from the row table PSINS users keep.
 
     Parameters
@@ -310,7 +314,7 @@ def from_psins_rows(rows, name="psins", axes_frame="p", **kw):
     if not isinstance(rows, (list, tuple)) or not rows:
         raise SchemeError(f"psins_rows: expected a list of [axis, angle_deg, rotation_s, dwell_s] rows, "
                           f"got {rows!r:.40}")
-    segs = []
+    segs: list[Rotate | Stop] = []
     for i, row in enumerate(rows):
         if not isinstance(row, (list, tuple)) or len(row) != 4:
             raise SchemeError(f"PSINS row {i + 1}: expected 4 columns [axis, angle_deg, rotation_s, dwell_s], "
@@ -343,6 +347,6 @@ def from_psins_rows(rows, name="psins", axes_frame="p", **kw):
     return Scheme(name=name, segments=tuple(segs), axes_frame=axes_frame, **kw)
 
 
-def unit_axis(name):
+def unit_axis(name: str) -> FloatArray:
     """Unit vector of axis ``name`` (3,)."""
     return np.eye(3)[AXIS_NAMES.index(name)]

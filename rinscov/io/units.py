@@ -17,7 +17,7 @@ from pint.util import to_units_container
 
 from ..errors import RinscovError
 
-_UREG = pint.UnitRegistry()
+_UREG: pint.UnitRegistry = pint.UnitRegistry()
 _UREG.define("gee = 9.80665 * meter / second ** 2")
 if "ppm" not in _UREG:
     _UREG.define("ppm = 1e-6")
