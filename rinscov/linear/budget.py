@@ -33,6 +33,7 @@ from typing import Any, TypeAlias
 import numpy as np
 
 from .. import earth
+from ..atomic import write_atomic
 from ..checks import FloatArray
 from ..scenario import Scenario
 from .errormodel import N_NAV, ErrorModel
@@ -236,8 +237,7 @@ class BudgetResult:
             wr.writerow({k: (f"{v:.10g}" if isinstance(v, float) else v) for k, v in r.items()})
         text = buf.getvalue()
         if path is not None:
-            with open(path, "w") as fh:
-                fh.write(text)
+            write_atomic(path, text)
         return text
 
     def to_json(self, level: str = "kind", path: str | os.PathLike[str] | None = None) -> str:
@@ -247,8 +247,7 @@ class BudgetResult:
                "rows": self.table(level)}
         text = json.dumps(doc, indent=1)
         if path is not None:
-            with open(path, "w") as fh:
-                fh.write(text)
+            write_atomic(path, text)
         return text
 
 

@@ -53,6 +53,7 @@ from filterpy.kalman import KalmanFilter
 from numpy.typing import ArrayLike, NDArray
 
 from .. import earth
+from ..atomic import write_atomic
 from ..checks import FloatArray
 from ..errors import RinscovError
 from ..imu import ImuErrors, SensorErrors
@@ -627,8 +628,7 @@ class KalmanResult:
             wr.writerow([f"{v:.10g}" for v in row])
         text = buf.getvalue()
         if path is not None:
-            with open(path, "w") as fh:
-                fh.write(text)
+            write_atomic(path, text)
         return text
 
 

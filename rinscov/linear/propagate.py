@@ -52,6 +52,7 @@ from numpy.polynomial.legendre import leggauss
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import expm
 
+from ..atomic import write_atomic
 from ..checks import FloatArray
 from ..errors import RinscovError
 from ..scenario import Scenario
@@ -845,8 +846,7 @@ class PropagationResult:
             lines.append(",".join(f"{v:.10g}" for v in row))
         text = "\n".join(lines) + "\n"
         if path is not None:
-            with open(path, "w") as fh:
-                fh.write(text)
+            write_atomic(path, text)
         return text
 
     def to_json(self, path: str | os.PathLike[str] | None = None) -> str:
@@ -856,8 +856,7 @@ class PropagationResult:
                "columns": {k: np.asarray(v).tolist() for k, v in self._columns().items()}}
         text = json.dumps(doc, indent=1)
         if path is not None:
-            with open(path, "w") as fh:
-                fh.write(text)
+            write_atomic(path, text)
         return text
 
 

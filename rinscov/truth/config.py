@@ -26,13 +26,14 @@ These are the same formulas as the linear model's vehicle motion.
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field, fields, is_dataclass
+from functools import cached_property
 from typing import Any, Self, TypeAlias, cast
 
 import numpy as np
 
 from ..checks import FloatArray, vector3
 from ..errors import RinscovError
-from ..fusion import Policy, WeightedPolicy
+from ..fusion import Policy, Selector, WeightedPolicy
 from ..imu import ImuErrors
 from ..scenario import Scenario, ScenarioError, VehicleMotion
 from ..schemes import FusionTable, JointSchedule, Scheme
@@ -223,6 +224,17 @@ class TruthConfig:
         if isinstance(self.scheme, JointSchedule):
             return "joint"
         return "single" if self.scheme is not None else "strapdown"
+
+    @cached_property
+    def selector(self) -> Selector | None:
+        """The fusion selector of a joint run (schedule and policy resolved
+        once per configuration); None otherwise."""
+        if not isinstance(self.scheme, JointSchedule):
+            return None
+        try:
+            return Selector(self.scheme, self.policy)
+        except RinscovError as exc:
+            raise TruthConfigError(str(exc)) from None
 
     @property
     def n_imu(self) -> int:

@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..checks import FloatArray
-from ..schemes import JointSchedule, Scheme, SchemeError
+from ..schemes import Scheme, SchemeError
 from . import _kernels as K
 from .config import TruthConfig, TruthConfigError
 
@@ -178,7 +178,7 @@ def timelines_of(config: TruthConfig) -> list["Timeline | None"]:
     from ..timeline import Timeline
     try:
         if config.kind == "joint":
-            return list(Selector(cast(JointSchedule, config.scheme), config.policy).timelines)
+            return list(cast(Selector, config.selector).timelines)
         if config.kind == "single":
             return [Timeline(cast(Scheme, config.scheme), config.lag)]
     except SchemeError as exc:

@@ -12,7 +12,7 @@ from typing import cast
 import numpy as np
 
 from ..checks import FloatArray
-from ..schemes import JointSchedule
+from ..fusion import Selector
 from . import _kernels as K
 from .config import ALGORITHMS, TruthConfig, TruthConfigError
 from .imugen import (
@@ -36,8 +36,7 @@ ALIGN_TOL = 1e-6     # samples: how far a fusion switch may sit from the sample 
 
 def _selector_arrays(config: TruthConfig, sample_rate: float) -> tuple[FloatArray, FloatArray, float]:
     """Fusion pieces of a joint schedule, checked against the sample grid."""
-    from ..fusion import Selector
-    sel = Selector(cast(JointSchedule, config.scheme), config.policy)       # a joint run
+    sel = cast(Selector, config.selector)       # a joint run
     T = sel.period
     for a, _, _ in sel.pieces + ((T, T, None),):
         x = a * sample_rate
@@ -97,8 +96,7 @@ class _Run:
             jump = rate_jump_at(tls[0], 0.0)
             w_before = tls[0].omega_bp_p(np.array([-1e-9]))[0] if tls[0] is not None else np.zeros(3)
         else:
-            from ..fusion import Selector
-            w = Selector(cast(JointSchedule, c.scheme), c.policy).weights((np.arange(-2, 0) + 0.5) / self.fs)
+            w = cast(Selector, c.selector).weights((np.arange(-2, 0) + 0.5) / self.fs)
             th, dv = np.zeros((2, 3)), np.zeros((2, 3))
             for m in range(c.n_imu):
                 if np.any(w[:, m] > 0):
