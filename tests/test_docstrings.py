@@ -13,7 +13,9 @@ SKIP = {"rinscov.truth._kernels"}
 PARAMETER_MODULES = [
     "rinscov." + name
     for name in (
-        "earth", "frames", "imu", "schemes", "timeline", "fusion", "modulation",
+        "earth", "frames", "imu", "schemes", "timeline", "fusion",
+        "modulation.terms", "modulation.inputs", "modulation.closed", "modulation.quadrature",
+        "modulation.claims", "modulation.table", "modulation.dwells",
         "linear.errormodel", "linear.propagate", "linear.budget", "scenario", "design", "linear.modes",
         "linear.outputfusion", "linear.kalman", "simulation", "io.units", "io.modelfiles",
         "io.scenariofiles", "io.tables", "io.builtin", "gate", "symbolic", "checks", "errors",

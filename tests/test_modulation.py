@@ -16,6 +16,8 @@ from rinscov.earth import DEG, DEG_PER_H, OMEGA_IE, gravity
 from rinscov.frames import dcm_from_euler_enu, rodrigues_split, rotation
 from rinscov.fusion import Selector
 from rinscov.io import load
+from rinscov.modulation.closed import _closed
+from rinscov.modulation.quadrature import _quadrature
 from rinscov.schemes import Rotate, Scheme, Stop, from_psins_rows
 from rinscov.timeline import Timeline
 
@@ -45,8 +47,8 @@ def _scale(absin, term):
 
 def _assert_agree(tl, t_a, t_b, lat, C_nb, mode, terms=md.TERMS, rel=1e-12, floor=1e-14):
     """|closed - quad| <= rel |closed| + floor * scale, component-wise max."""
-    cf, ab = md._closed(tl, t_a, t_b, lat, C_nb, mode, terms)
-    q, qab = md._quadrature(tl, t_a, t_b, lat, C_nb, mode, terms)
+    cf, ab = _closed(tl, t_a, t_b, lat, C_nb, mode, terms)
+    q, qab = _quadrature(tl, t_a, t_b, lat, C_nb, mode, terms)
     for term in terms:
         err = np.max(np.abs(cf[term] - q[term]))
         bound = rel * np.max(np.abs(cf[term])) + floor * _scale(ab, term)
@@ -309,7 +311,7 @@ def test_dual_axis_claims_and_what_it_does_not_cancel():
     claims = md.check_claims(dual)
     assert len(claims) == 24 + 12 and all(r.passed for r in claims)
     # the symmetric scale factors with Earth rate do not cancel
-    I, ab = md._closed(Timeline(dual), 0.0, dual.period, md.CHECK_LAT, None, "rest", ("gyro_scale_y",))
+    I, ab = _closed(Timeline(dual), 0.0, dual.period, md.CHECK_LAT, None, "rest", ("gyro_scale_y",))
     assert md.residual(I["gyro_scale_y"], (0, 1, 2), ab, "gyro_scale_y") > 0.5
 
 
