@@ -16,7 +16,8 @@ PARAMETER_MODULES = [
         "earth", "frames", "imu", "schemes", "timeline", "fusion",
         "modulation.terms", "modulation.inputs", "modulation.closed", "modulation.quadrature",
         "modulation.claims", "modulation.table", "modulation.dwells",
-        "linear.errormodel", "linear.propagate", "linear.budget", "scenario", "design", "linear.modes",
+        "linear.errormodel", "linear.propagate", "linear.budget", "scenario",
+        "design.solver", "design.dwells", "design.fusion", "design.position", "linear.modes",
         "linear.outputfusion", "linear.kalman", "simulation", "io.units", "io.modelfiles",
         "io.scenariofiles", "io.tables", "io.builtin", "gate", "symbolic", "checks", "errors",
     )
