@@ -24,17 +24,19 @@ import math
 from dataclasses import fields, replace
 
 from .. import design
-from ..schemes import SchemeError, Stop
+from ..scenario import Scenario
+from ..schemes import JointSchedule, SchemeError, Stop
 
 
 def _symbolic_scheme(path):
     """The scheme of ``path`` with its derived dwells made free again, and
     the file's ``[derive] null`` list (or None)."""
-    from ..io import kind_of, load, read_toml
-    if kind_of(path) != "scheme":
-        raise SchemeError(f"{path}: 'design dwell' takes a [scheme] file")
+    from ..io import kind_of_data, read_toml
+    from ..io.modelfiles import load_scheme
     data = read_toml(path)
-    scheme = load(path)
+    if kind_of_data(data, path) != "scheme":
+        raise SchemeError(f"{path}: 'design dwell' takes a [scheme] file")
+    scheme = load_scheme(path, data)      # validates the file before its raw tables are read below
     derived = {s.get("symbol") for s in data.get("segment", []) if s.get("stop") == "derive"}
     null = data.get("derive", {}).get("null")
     if not derived:
@@ -65,16 +67,15 @@ def run_dwell(args):
 
 
 def _fusion_inputs(path):
-    from ..io import kind_of, load
-    kind = kind_of(path)
-    if kind == "schedule":
-        return load(path), None, None
-    if kind == "scenario":
-        sc = load(path)
-        if getattr(sc, "schedule", None) is None:
+    from ..io import kind_name, load
+    obj = load(path)
+    if isinstance(obj, JointSchedule):
+        return obj, None, None
+    if isinstance(obj, Scenario):
+        if obj.schedule is None:
             raise SchemeError(f"{path}: 'design fusion' needs a scenario with a joint schedule")
-        return sc.schedule, tuple(sc.imus), sc
-    raise SchemeError(f"{path}: 'design fusion' takes a [schedule] or [scenario] file, not [{kind}]")
+        return obj.schedule, tuple(obj.imus), obj
+    raise SchemeError(f"{path}: 'design fusion' takes a [schedule] or [scenario] file, not [{kind_name(obj)}]")
 
 
 def _scenario_kw(sc):

@@ -7,15 +7,15 @@ import math
 import numpy as np
 
 from ..fusion import Selector
-from ..io import kind_of, load
+from ..io import kind_name, load
 from ..linear.modes import ModesError, harmonic_response, modes_table
+from ..scenario import Scenario
 from ..timeline import Timeline
 
 
-def _target(path):
-    """(label, timelines, weights, period, breaks) of a scheme, schedule or scenario file."""
-    kind = kind_of(path)
-    obj = load(path)
+def _target(path, obj):
+    """(label, timelines, weights, period, breaks) of a loaded scheme, schedule or scenario file."""
+    kind = kind_name(obj)
     if kind == "scenario":
         if getattr(obj, "schedule", None) is not None:
             sel = obj.selector
@@ -35,11 +35,10 @@ def _target(path):
     raise ModesError(f"{path}: 'modes' takes a scheme, schedule or scenario file, not [{kind}]")
 
 
-def _scenario_place(path):
-    """(latitude rad, height m, C_nb, heading deg) of a scenario file, or None."""
-    if path is None or kind_of(path) != "scenario":
+def _scenario_place(sc):
+    """(latitude rad, height m, C_nb, heading deg) of a loaded scenario, or None."""
+    if not isinstance(sc, Scenario):
         return None
-    sc = load(path)
     C_nb = sc.vehicle.attitude(0.0)[0][0]
     return float(sc.latitude), float(sc.height), C_nb, math.degrees(sc.vehicle.heading)
 
@@ -52,14 +51,15 @@ def modes_report(target, lat_deg=45.0):
     if not abs(lat_deg) < 89.0:
         raise ModesError(f"latitude must be within +-89 deg, got {lat_deg}")
     lat, h, C_nb, heading = math.radians(float(lat_deg)), 0.0, None, 0.0
-    place = _scenario_place(target)
+    obj = None if target is None else load(target)
+    place = _scenario_place(obj)
     if place is not None:
         lat, h, C_nb, heading = place
     out = [modes_table(lat, h)]
     if target is None:
         out.append("(give a scheme, schedule or scenario file for the response at its cycle harmonics)")
         return "\n".join(out)
-    label, tls, weights, T, breaks = _target(target)
+    label, tls, weights, T, breaks = _target(target, obj)
     rows, dc = harmonic_response(tls, lat, weights, T, h=h, C_nb=C_nb, breaks=breaks)
     n = len(tls)
     out.append(f"\nresponse to modulated constant biases, {label}, cycle {T:g} s, at rest, "

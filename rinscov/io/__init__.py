@@ -10,7 +10,25 @@ import os
 
 from .tables import ModelFileError, kind_of, kind_of_data, read_toml
 
-__all__ = ["ModelFileError", "kind_of", "load", "read_toml"]
+__all__ = ["ModelFileError", "kind_name", "kind_of", "kind_of_data", "load", "read_toml"]
+
+
+def kind_name(obj: object) -> str:
+    """The file kind (top table) a loaded model corresponds to: ``"imu"``,
+    ``"scheme"``, ``"schedule"`` or ``"scenario"``.
+
+    Parameters
+    ----------
+    obj : ImuErrors, Scheme, JointSchedule or Scenario
+        What :func:`load` returned.
+    """
+    from ..imu import ImuErrors
+    from ..scenario import Scenario
+    from ..schemes import JointSchedule, Scheme
+    for cls, name in ((ImuErrors, "imu"), (Scheme, "scheme"), (JointSchedule, "schedule"), (Scenario, "scenario")):
+        if isinstance(obj, cls):
+            return name
+    raise TypeError(f"not a loaded model file: {type(obj).__name__}")
 
 
 def load(path: str | os.PathLike):
