@@ -85,3 +85,20 @@ def test_installed_report_paper(installed):
     assert os.path.getsize(os.path.join(out, "index.html")) > 10_000
     md = open(os.path.join(out, "report.md"), encoding="utf-8").read()
     assert "n mile" in md
+
+
+def test_sdist_carries_every_builtin_model(tmp_path):
+    """The source distribution too (pip builds wheels from it where no wheel fits)."""
+    import shutil
+    import tarfile
+    src = tmp_path / "src"
+    shutil.copytree(ROOT, src, symlinks=True,
+                    ignore=shutil.ignore_patterns(".venv*", ".git", "reports", "__pycache__", "*.egg-info", "build"))
+    _run([sys.executable, "-c", "import sys; sys.argv = ['setup.py', '-q', 'sdist', '-d', 'dist']; "
+          "from setuptools import setup; setup()"], cwd=str(src))
+    (sdist,) = glob.glob(str(src / "dist" / "rinscov-*.tar.gz"))
+    names = {n.split("/", 1)[1] for n in tarfile.open(sdist).getnames() if "/" in n}
+    ours = {os.path.relpath(p, ROOT).replace(os.sep, "/")
+            for p in glob.glob(os.path.join(ROOT, "rinscov", "models", "*", "*.toml"))}
+    assert ours and ours <= names
+    assert "rinscov/py.typed" in names
