@@ -145,15 +145,17 @@ def write_report(directory, title, sections, meta=""):
 
     Returns
     -------
-    dict of written paths
+    dict: ``html`` and ``markdown`` (paths), ``tables`` (how many tables) and
+    ``files`` (the path of every file written, in order)
     """
     os.makedirs(os.path.join(directory, "tables"), exist_ok=True)
     tables = [b for s in sections for b in s.blocks if isinstance(b, Table)]
+    files = []
     for t in tables:
-        write_atomic(os.path.join(directory, "tables", t.key + ".csv"), table_csv(t))
-        write_atomic(os.path.join(directory, "tables", t.key + ".json"),
-                     json.dumps({"title": t.title, "columns": t.columns, "rows": t.rows, "note": t.note},
-                                indent=1, default=float))
+        files.append(write_atomic(os.path.join(directory, "tables", t.key + ".csv"), table_csv(t)))
+        files.append(write_atomic(os.path.join(directory, "tables", t.key + ".json"),
+                                  json.dumps({"title": t.title, "columns": t.columns, "rows": t.rows,
+                                              "note": t.note}, indent=1, default=float)))
     md = write_atomic(os.path.join(directory, "report.md"), to_markdown(title, sections, meta))
     page = write_atomic(os.path.join(directory, "index.html"), to_html(title, sections, directory, meta))
-    return {"html": page, "markdown": md, "tables": len(tables)}
+    return {"html": page, "markdown": md, "tables": len(tables), "files": files + [md, page]}
