@@ -5,12 +5,33 @@ report, renders the figures and writes ``reports/paper/index.html``,
 ``report.md`` and ``tables/*.csv|json``.  The cache key is a hash of the
 package source and of every model file, so any change to code or data
 recomputes; an unchanged input reuses the results and the figures.
+
+The cache is data only.  :func:`compute` returns some MB of float arrays
+(linear and truth error curves, budgets) beside small tables and texts: too
+much for JSON text alone, so the results go to two files,
+``cache/results-KEY.npz`` (every array and numpy scalar, read with
+``allow_pickle=False``) and ``cache/results-KEY.json`` (the structure, with
+the sha256 of the ``.npz``).  In the JSON every dict, tuple, non-finite
+float, array reference and :class:`~rinscov.linear.budget.BudgetResult` is a
+tagged node; loading builds only those types (no class or function is looked
+up by a name read from the file), so it never runs code.  A cache that is
+missing, truncated, unreadable, of another format version or of another key
+is ignored: the results are recomputed and the cache rewritten.
+
+``manifest.json`` records the key and the sha256 of every file the report
+writes (index.html, report.md, figures, tables, and the two cache files).  A
+run with an unchanged key returns at once when every listed file exists with
+its recorded hash; otherwise it renders the whole report again from the
+cached results (recomputing them only when the cache is unusable) and
+writes a new manifest.  Every file is written with
+:func:`rinscov.atomic.write_atomic`.
 """
+import dataclasses
 import hashlib
+import io
 import json
 import math
 import os
-import pickle
 import platform
 import sys
 import time
@@ -18,6 +39,7 @@ import time
 import numpy as np
 
 from .. import __version__, earth
+from ..errors import RinscovError
 from ..io import builtin, load
 from .document import Figure, Pre, Section, Table, write_atomic, write_report
 
@@ -81,6 +103,182 @@ def cache_key(extra=()):
                     h.update(fh.read())
     h.update(repr(extra).encode())
     return h.hexdigest()[:16]
+
+
+# ------------------------------------------------------------------- cache
+CACHE_FORMAT, CACHE_VERSION = "rinscov-report-cache", 1
+MANIFEST_FORMAT, MANIFEST_VERSION = "rinscov-report-manifest", 2
+RESULT_KEYS = frozenset(("version", "created", "stage_seconds", "equations", "quadrature", "numeric_checks",
+                         "linear", "budgets", "reproduction", "sensitivity", "truth", "linear_at_truth",
+                         "monte_carlo", "beyond", "settings", "compute_seconds"))
+
+
+def _cache_types():
+    """The classes, besides plain data and numpy arrays, that a cache holds."""
+    from ..linear.budget import BudgetResult
+    return {"BudgetResult": BudgetResult}
+
+
+def _encode(obj, arrays, types):
+    """A JSON tree of ``obj``; its arrays and numpy scalars go into ``arrays``."""
+    t = type(obj)
+    if obj is None or t in (bool, int, str):
+        return obj
+    if t is float:
+        return obj if math.isfinite(obj) else {"t": "float", "v": repr(obj)}
+    if t is list:
+        return [_encode(v, arrays, types) for v in obj]
+    if t is tuple:
+        return {"t": "tuple", "items": [_encode(v, arrays, types) for v in obj]}
+    if t is dict:
+        return {"t": "dict", "items": [[_encode(k, arrays, types), _encode(v, arrays, types)]
+                                       for k, v in obj.items()]}
+    if t is np.ndarray or isinstance(obj, np.generic):
+        if obj.dtype.hasobject:
+            raise TypeError(f"cannot cache an array of Python objects (dtype {obj.dtype})")
+        ref = f"a{len(arrays)}"
+        arrays[ref] = np.asarray(obj)
+        return {"t": "array" if t is np.ndarray else "scalar", "ref": ref}
+    for name, cls in types.items():
+        if t is cls:
+            return {"t": "object", "class": name,
+                    "fields": [[f.name, _encode(getattr(obj, f.name), arrays, types)]
+                               for f in dataclasses.fields(cls)]}
+    raise TypeError(f"cannot cache a {t.__module__}.{t.__qualname__}")
+
+
+def _decode(node, arrays, types):
+    """Inverse of :func:`_encode`; raises on anything it did not write."""
+    t = type(node)
+    if node is None or t in (bool, int, float, str):
+        return node
+    if t is list:
+        return [_decode(v, arrays, types) for v in node]
+    if t is not dict:
+        raise ValueError(f"unexpected {t.__name__} in the cache")
+    tag = node["t"]
+    if tag == "float" and node["v"] in ("nan", "inf", "-inf"):
+        return float(node["v"])
+    if tag == "tuple":
+        return tuple(_decode(v, arrays, types) for v in node["items"])
+    if tag == "dict":
+        return {_decode(k, arrays, types): _decode(v, arrays, types) for k, v in node["items"]}
+    if tag == "array":
+        return arrays[node["ref"]]
+    if tag == "scalar":
+        a = arrays[node["ref"]]
+        if a.ndim != 0:
+            raise ValueError("a cached scalar that is not 0-d")
+        return a[()]
+    if tag == "object":
+        cls = types[node["class"]]
+        values = {name: _decode(v, arrays, types) for name, v in node["fields"]}
+        if set(values) != {f.name for f in dataclasses.fields(cls)}:
+            raise ValueError(f"cached {node['class']} with other fields")
+        return cls(**values)
+    raise ValueError(f"unknown node {tag!r} in the cache")
+
+
+def cache_files(cache_dir, key):
+    """``(json, npz)`` paths of the cache of ``key`` in ``cache_dir``."""
+    base = os.path.join(cache_dir, f"results-{key}")
+    return base + ".json", base + ".npz"
+
+
+def save_cache(cache_dir, key, res):
+    """Write the results ``res`` under ``key`` (arrays first, then the JSON
+    that names their hash); removes the cache files of other keys and of
+    older formats.  Returns the two paths."""
+    arrays = {}
+    tree = _encode(res, arrays, _cache_types())
+    buf = io.BytesIO()
+    np.savez(buf, allow_pickle=False, **arrays)
+    raw = buf.getvalue()
+    js, npz = cache_files(cache_dir, key)
+    os.makedirs(cache_dir, exist_ok=True)
+    write_atomic(npz, raw)
+    write_atomic(js, json.dumps({"format": CACHE_FORMAT, "version": CACHE_VERSION, "key": key,
+                                 "arrays": {"file": os.path.basename(npz), "sha256": _sha256(raw)},
+                                 "data": tree}, allow_nan=False, separators=(",", ":")))
+    keep = {os.path.basename(js), os.path.basename(npz)}
+    for f in os.listdir(cache_dir):
+        if f.startswith("results-") and f.endswith((".json", ".npz", ".pkl")) and f not in keep:
+            try:
+                os.unlink(os.path.join(cache_dir, f))
+            except OSError:
+                pass
+    return js, npz
+
+
+def load_cache(cache_dir, key):
+    """The results cached under ``key``, or None when there is no usable
+    cache (missing, truncated, unreadable, another format version, another
+    key, a hash that does not match).  Never raises, never unpickles."""
+    js, npz = cache_files(cache_dir, key)
+    try:
+        with open(js, "rb") as fh:
+            doc = json.loads(fh.read())
+        if (type(doc) is not dict or doc.get("format") != CACHE_FORMAT or doc.get("version") != CACHE_VERSION
+                or doc.get("key") != key or doc["arrays"]["file"] != os.path.basename(npz)):
+            return None
+        with open(npz, "rb") as fh:
+            raw = fh.read()
+        if _sha256(raw) != doc["arrays"]["sha256"]:
+            return None
+        with np.load(io.BytesIO(raw), allow_pickle=False) as z:
+            arrays = {name: z[name] for name in z.files}
+        res = _decode(doc["data"], arrays, _cache_types())
+    except Exception:     # whatever is wrong with it, the results are recomputed
+        return None
+    return res if type(res) is dict and RESULT_KEYS <= res.keys() else None
+
+
+def _sha256(data):
+    return hashlib.sha256(data).hexdigest()
+
+
+def _sha256_file(path):
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _relative(directory, path):
+    return os.path.relpath(path, directory).replace(os.sep, "/")
+
+
+def read_manifest(path):
+    """The manifest at ``path`` as a dict, or None when it is missing,
+    unreadable or of another format version."""
+    try:
+        with open(path, "rb") as fh:
+            man = json.loads(fh.read())
+    except Exception:
+        return None
+    if (type(man) is not dict or man.get("format") != MANIFEST_FORMAT or man.get("version") != MANIFEST_VERSION
+            or type(man.get("outputs")) is not dict or type(man.get("cache")) is not dict):
+        return None
+    return man
+
+
+def damaged_files(directory, man):
+    """Files the manifest ``man`` lists under ``directory`` that are missing
+    or whose sha256 is not the recorded one (relative paths, sorted)."""
+    bad = []
+    for rel, digest in sorted({**man["outputs"], **man["cache"]}.items()):
+        path = os.path.normpath(os.path.join(directory, rel))
+        if os.path.isabs(rel) or not path.startswith(os.path.join(os.path.normpath(directory), "")):
+            bad.append(rel)
+            continue
+        try:
+            ok = _sha256_file(path) == digest
+        except OSError:
+            ok = False
+        if not ok:
+            bad.append(rel)
+    return bad
 
 
 # ----------------------------------------------------------------- compute
@@ -605,7 +803,8 @@ def _headline(res):
 def render(res, directory, title="rinscov: joint rotation modulation of two RINS (Zha et al.)"):
     """Write the paper report from the computed results ``res`` into
     ``directory`` (figures, tables and the section texts) under ``title``;
-    returns what :func:`rinscov.report.document.write_report` returns.
+    returns what :func:`rinscov.report.document.write_report` returns, its
+    ``files`` with the figures in front.
     """
     figs = _figures(res, directory)
     T = _tables(res)
@@ -664,11 +863,19 @@ def render(res, directory, title="rinscov: joint rotation modulation of two RINS
         f"{res['created']} in {res['compute_seconds']:.1f} s. Truth runs are noise-free (seed 0) so that "
         "they compare with the deterministic linear curves; their IMU sample rate is "
         f"{TRUTH_RATE_HZ:g} Hz."]))
-    return write_report(directory, title, sections, meta=f"rinscov {res['version']} - {res['created']}")
+    out = write_report(directory, title, sections, meta=f"rinscov {res['version']} - {res['created']}")
+    out["files"] = [os.path.join(directory, f.file) for f in figs.values()] + out["files"]
+    return out
 
 
 def build(target="paper", out_dir=None, use_cache=True, progress=True):
-    """Build a report; returns the path of its index.html."""
+    """Build a report; returns the path of its index.html.
+
+    With ``use_cache``, an unchanged key and every file of the manifest
+    intact, nothing is done; with damaged outputs the report is rendered
+    again from the cache; with no usable cache (or ``use_cache=False``) the
+    results are computed and cached.
+    """
     if target != "paper":
         from ..io import ModelFileError
         raise ModelFileError(f"unknown report preset {target!r}; the presets are: paper")
@@ -676,26 +883,36 @@ def build(target="paper", out_dir=None, use_cache=True, progress=True):
     os.makedirs(directory, exist_ok=True)
     key = cache_key(("paper", 1))
     cache_dir = os.path.join(directory, "cache")
-    cache = os.path.join(cache_dir, f"results-{key}.pkl")
     manifest = os.path.join(directory, "manifest.json")
-    if use_cache and os.path.exists(manifest) and os.path.exists(os.path.join(directory, "index.html")):
-        with open(manifest) as fh:
-            if json.load(fh).get("key") == key:
-                return os.path.join(directory, "index.html")
-    res = None
-    if use_cache and os.path.exists(cache):
-        with open(cache, "rb") as fh:
-            res = pickle.load(fh)
+    index = os.path.join(directory, "index.html")
+    if use_cache:
+        man = read_manifest(manifest)
+        if man is not None and man.get("key") == key and "index.html" in man["outputs"] \
+                and not damaged_files(directory, man):
+            return index
+    res = load_cache(cache_dir, key) if use_cache else None
     stages = _Stages(["modulation integrals", "linear propagation", "budgets", "reproduction table",
                       "truth simulation", "figures"], progress and res is None)
     try:
+        out = None
+        if res is not None:
+            try:
+                out = render(res, directory)
+            except RinscovError:    # an output that cannot be written: say so now
+                raise
+            except Exception:       # cached results this code cannot render: compute them again
+                res = None
         if res is None:
             res = compute(stages.step)
-            os.makedirs(cache_dir, exist_ok=True)
-            write_atomic(cache, pickle.dumps(res))
-        out = render(res, directory)
+            save_cache(cache_dir, key, res)
+            out = render(res, directory)
         stages.step("figures")
     finally:
         stages.close()
-    write_atomic(manifest, json.dumps({"key": key, "created": res["created"], "html": "index.html"}))
+    cached = cache_files(cache_dir, key)
+    write_atomic(manifest, json.dumps({
+        "format": MANIFEST_FORMAT, "version": MANIFEST_VERSION, "key": key, "created": res["created"],
+        "html": _relative(directory, out["html"]),
+        "outputs": {_relative(directory, p): _sha256_file(p) for p in out["files"]},
+        "cache": {_relative(directory, p): _sha256_file(p) for p in cached}}, indent=1))
     return out["html"]
