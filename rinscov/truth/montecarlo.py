@@ -17,9 +17,17 @@ Execution: serially in this process (``workers=1``), on local processes
 cluster (``scheduler``: an address such as ``"tcp://host:8786"``, or a
 ``distributed.Client`` / cluster object).  ``progress(done, total)`` is
 called after every finished run.
+
+Interruption: on any exception while local processes run (Ctrl-C, SIGTERM
+raised as an exception by the command line, a failed run), the runs not
+started are cancelled and the worker processes are terminated and joined
+before the exception goes on; the workers ignore SIGINT, so a Ctrl-C from a
+terminal is handled once, by the parent.  A finished pool is shut down and
+joined, so no process is left behind.
 """
 import multiprocessing
 import os
+import signal
 import time as _time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
@@ -93,16 +101,41 @@ def monte_carlo(config, n_runs, workers=None, scheduler=None, progress=None, see
     else:
         k = workers or os.cpu_count() or 1
         ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=min(k, n_runs), mp_context=ctx) as pool:
+        pool = ProcessPoolExecutor(max_workers=min(k, n_runs), mp_context=ctx, initializer=_ignore_sigint)
+        try:
             futs = [pool.submit(_task, t) for t in tasks]
             for f in as_completed(futs):
                 collect(*f.result())
+        except BaseException:
+            _end_pool(pool)
+            raise
+        pool.shutdown(wait=True)
         where = f"processes:{min(k, n_runs)}"
     errors = np.stack([r[0] for r in results])
     params = np.stack([r[1] for r in results])
     meta = run_metadata(config, root, n_runs=n_runs, draw=draw, executed_on=where,
                         wall_time=_time.perf_counter() - t_wall)
     return MonteCarloResult(time=results[0][2], errors=errors, parameters=params, metadata=meta)
+
+
+def _ignore_sigint():
+    """Worker initializer: Ctrl-C is the parent's to handle (it ends the workers)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _end_pool(pool, timeout=5.0):
+    """Cancel the runs of ``pool`` that have not started and end its worker
+    processes now (SIGTERM, then SIGKILL after ``timeout`` s), joining them."""
+    procs = list((getattr(pool, "_processes", None) or {}).values())   # shutdown() forgets them
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        if p.is_alive():
+            p.terminate()
+    for p in procs:
+        p.join(timeout)
+        if p.is_alive():
+            p.kill()
+            p.join(timeout)
 
 
 def _run_dask(tasks, scheduler, collect):
