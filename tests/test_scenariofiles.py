@@ -43,7 +43,8 @@ def test_paper_joint_values():
     assert sc.budget_times == (3600.0, 86400.0, 259200.0)
     assert sc.vertical.mode == "fixed" and sc.vehicle.static
     assert load_scenario(f"{SCEN}/paper_joint_hold.toml").policy == "hold"
-    assert set(paper_scenarios()) == set(PAPER_SCENARIOS)
+    assert set(paper_scenarios()) == {label for sec, label, _ in PAPER_SCENARIOS.values() if sec == "4.1"}
+    assert len(paper_scenarios()) == 5 and len(paper_scenarios(section="2.2")) == 2
     assert load_scenario(f"{SCEN}/paper_section_2_2_6pos.toml").imus[0].name == "paper-2.2"
 
 

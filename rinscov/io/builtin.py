@@ -17,13 +17,16 @@ from ..errors import RinscovError
 from .tables import kind_of_data, read_toml
 
 PAPER_SCENARIOS = {
-    "4-position IMU 1": "paper_4pos_imu1.toml",
-    "6-position IMU 1": "paper_6pos_imu1.toml",
-    "6-position IMU 2": "paper_6pos_imu2.toml",
-    "joint, policy paper": "paper_joint.toml",
-    "joint, policy hold": "paper_joint_hold.toml",
+    "4pos_2.2": ("2.2", "4-position, IMU of sec. 2.2", "paper_section_2_2_4pos.toml"),
+    "6pos_2.2": ("2.2", "6-position, IMU of sec. 2.2", "paper_section_2_2_6pos.toml"),
+    "4pos_imu1": ("4.1", "4-position, IMU 1", "paper_4pos_imu1.toml"),
+    "6pos_imu1": ("4.1", "6-position, IMU 1", "paper_6pos_imu1.toml"),
+    "6pos_imu2": ("4.1", "6-position, IMU 2", "paper_6pos_imu2.toml"),
+    "joint_paper": ("4.1", "joint, policy paper", "paper_joint.toml"),
+    "joint_hold": ("4.1", "joint, policy hold", "paper_joint_hold.toml"),
 }
-"""The scenarios of the paper's section 4.1 comparison (label -> file)."""
+"""The paper's scenarios, one table for every user: ``key: (section, label,
+file in scenarios/)`` (sections 2.2 and 4.1 of the paper)."""
 
 FOLDERS = ("imu", "schemes", "scenarios")
 
@@ -109,16 +112,18 @@ def copy_to(dest: str | os.PathLike, overwrite: bool = False) -> list[str]:
     return written
 
 
-def paper_scenarios(directory: str | os.PathLike | None = None) -> dict:
-    """The section 4.1 scenarios as ``{label: Scenario}`` for
-    :func:`rinscov.linear.budget.reproduction_table`.
+def paper_scenarios(directory: str | os.PathLike | None = None, section: str = "4.1") -> dict:
+    """The paper's scenarios of one section as ``{label: Scenario}`` (for
+    :func:`rinscov.linear.budget.reproduction_table` the section 4.1 ones).
 
     Parameters
     ----------
     directory : str or path-like, optional
         Folder holding the scenario files; default the built-in
         ``scenarios`` folder.
+    section : str
+        ``"4.1"`` (two IMUs, the paper's comparison) or ``"2.2"``.
     """
     from .scenariofiles import load_scenario
     d = Path(directory) if directory is not None else models_dir() / "scenarios"
-    return {label: load_scenario(d / f) for label, f in PAPER_SCENARIOS.items()}
+    return {label: load_scenario(d / f) for sec, label, f in PAPER_SCENARIOS.values() if sec == section}

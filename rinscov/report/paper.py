@@ -49,21 +49,9 @@ HOUR = 3600.0
 PAPER_HEADLINE = {"single": 2.3, "joint": 0.7}
 TRUTH_RATE_HZ = 100.0    # IMU sample rate of the report's truth runs
 
-# the scenarios of the paper (sections 2.2 and 4.1), as files
-SCENARIOS = {
-    "4pos_2.2": "paper_section_2_2_4pos.toml",
-    "6pos_2.2": "paper_section_2_2_6pos.toml",
-    "4pos_imu1": "paper_4pos_imu1.toml",
-    "6pos_imu1": "paper_6pos_imu1.toml",
-    "6pos_imu2": "paper_6pos_imu2.toml",
-    "joint_paper": "paper_joint.toml",
-    "joint_hold": "paper_joint_hold.toml",
-}
-LABELS = {
-    "4pos_2.2": "4-position, IMU of sec. 2.2", "6pos_2.2": "6-position, IMU of sec. 2.2",
-    "4pos_imu1": "4-position, IMU 1", "6pos_imu1": "6-position, IMU 1", "6pos_imu2": "6-position, IMU 2",
-    "joint_paper": "joint, policy paper", "joint_hold": "joint, policy hold",
-}
+# the scenarios of the paper (sections 2.2 and 4.1), as files: one table (rinscov.io.builtin)
+SCENARIOS = {k: f for k, (_, _, f) in builtin.PAPER_SCENARIOS.items()}
+LABELS = {k: label for k, (_, label, _) in builtin.PAPER_SCENARIOS.items()}
 
 
 class _Stages:
@@ -374,8 +362,8 @@ def _budgets(scenarios):
 
 def _reproduction(scenarios):
     from ..linear.budget import reproduction_table
-    keys = ("4pos_imu1", "6pos_imu1", "6pos_imu2", "joint_paper", "joint_hold")
-    return reproduction_table({LABELS[k]: scenarios[k] for k in keys})
+    return reproduction_table({LABELS[k]: scenarios[k] for k, (sec, _, _) in builtin.PAPER_SCENARIOS.items()
+                               if sec == "4.1"})
 
 
 def _variant(sc, what):
