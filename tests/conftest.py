@@ -11,6 +11,16 @@ def model(*parts):
     return os.path.join(MODELS, *parts)
 
 
+@pytest.fixture(scope="session")
+def paper_report(tmp_path_factory):
+    """(folder, index.html) of the paper report, built once per test session
+    (the report tests and the installed-wheel test share it)."""
+    from rinscov.report import paper
+    d = tmp_path_factory.mktemp("paper")
+    html = paper.build("paper", out_dir=str(d), use_cache=True, progress=False)
+    return str(d), html
+
+
 @pytest.fixture
 def rng():
     import numpy as np

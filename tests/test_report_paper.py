@@ -12,10 +12,8 @@ from browser import chromium_path
 
 
 @pytest.fixture(scope="module")
-def report(tmp_path_factory):
-    d = tmp_path_factory.mktemp("paper")
-    html = paper.build("paper", out_dir=str(d), use_cache=True, progress=False)
-    return str(d), html
+def report(paper_report):
+    return paper_report
 
 
 def test_headline_and_reproduction(report):

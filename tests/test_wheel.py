@@ -77,14 +77,30 @@ def test_installed_check_and_models(installed):
     _run([exe, "validate", *sorted(glob.glob(os.path.join(work, "mine", "scenarios", "*.toml")))], cwd=work)
 
 
-def test_installed_report_paper(installed):
-    _, exe, work, _ = installed
+def test_installed_report_paper(installed, paper_report):
+    """The installed package builds the paper report.  Its cache key hashes the
+    package's source and every built-in model file, so equal keys show that the
+    wheel holds exactly the checkout's code and models; the report then takes
+    the checkout's computed results from the cache (rendering them anew) instead
+    of computing them a second time in the test session."""
+    import shutil
+    py, exe, work, _ = installed
+    key = "from rinscov.report import paper; print(paper.cache_key())"
+    ours = _run([sys.executable, "-c", key], cwd=ROOT).stdout.strip()
+    assert _run([py, "-c", key], cwd=work).stdout.strip() == ours
     out = os.path.join(work, "paper")
-    os.mkdir(out)
+    shutil.copytree(os.path.join(paper_report[0], "cache"), os.path.join(out, "cache"))
     _run([exe, "report", "paper", "--out", out, "--quiet"], cwd=work)
     assert os.path.getsize(os.path.join(out, "index.html")) > 10_000
     md = open(os.path.join(out, "report.md"), encoding="utf-8").read()
+    ref = open(os.path.join(paper_report[0], "report.md"), encoding="utf-8").read()
     assert "n mile" in md
+    assert _numbers(md) == _numbers(ref)
+
+
+def _numbers(text):
+    """The report's lines but the time-stamped ones."""
+    return [ln for ln in text.splitlines() if "UTC" not in ln]
 
 
 def test_sdist_carries_every_builtin_model(tmp_path):
