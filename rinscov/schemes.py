@@ -182,8 +182,8 @@ class Scheme:
         if self.closed:
             err = float(np.max(np.abs(self.end_attitude() - np.eye(3))))
             if not err < CLOSURE_TOL:
-                raise SchemeError(f"scheme {self.name!r} is declared closed but its cycle does not "
-                                  f"return the mount to its start (max |C_end - I| = {err:.3g})")
+                raise SchemeError(f"scheme {self.name!r} is declared closed, so its rotations must return the "
+                                  f"mount to its start; they leave max |C_end - I| = {err:.3g} (or set closed = false)")
 
     def end_attitude(self) -> FloatArray:
         """``C_bp`` at the end of one cycle started from ``C_bp = I`` (3, 3):
