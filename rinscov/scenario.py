@@ -59,10 +59,12 @@ periods, steps and durations positive.  Each error names the field
 import math
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import cast
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from .checks import vector3
+from .checks import FloatArray, vector3
 from .errors import RinscovError
 from .frames import dcm_from_euler_enu
 from .fusion import Policy, Selector, policy_names
@@ -116,7 +118,7 @@ class VehicleMotion:
     pitch_phase: float = 0.0
     roll_phase: float = 0.0
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for k in ("speed", "heading", "pitch", "roll", "yaw_amplitude", "pitch_amplitude", "roll_amplitude",
                   "yaw_period", "pitch_period", "roll_period", "yaw_phase", "pitch_phase", "roll_phase"):
             v = getattr(self, k)
@@ -141,35 +143,36 @@ class VehicleMotion:
                                 key="roll" if abs(self.roll) >= abs(self.roll_amplitude) else "roll_amplitude")
 
     @property
-    def static(self):
+    def static(self) -> bool:
         """True for a vehicle at rest with constant attitude."""
         return (self.speed == 0.0 and self.yaw_amplitude == 0.0 and self.pitch_amplitude == 0.0
                 and self.roll_amplitude == 0.0)
 
     @property
-    def oscillates(self):
+    def oscillates(self) -> bool:
         return self.yaw_amplitude != 0.0 or self.pitch_amplitude != 0.0 or self.roll_amplitude != 0.0
 
     @property
-    def v_n(self):
+    def v_n(self) -> FloatArray:
         """Nominal ENU velocity, m/s, (3,)."""
         return self.speed * np.array([math.sin(self.heading), math.cos(self.heading), 0.0])
 
-    def euler(self, t):
+    def euler(self, t: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
         """Heading, pitch, roll and their rates at times ``t`` (n,), rad and rad/s:
         six (n,) arrays ``(H, P, R, dH, dP, dR)``."""
         t = np.asarray(t, dtype=float)
-        out = []
-        rates = []
+        out: list[FloatArray] = []
+        rates: list[FloatArray] = []
         for base, a, T, ph in ((self.heading, self.yaw_amplitude, self.yaw_period, self.yaw_phase),
                                (self.pitch, self.pitch_amplitude, self.pitch_period, self.pitch_phase),
                                (self.roll, self.roll_amplitude, self.roll_period, self.roll_phase)):
             w = 2.0 * math.pi / T
             out.append(base + a * np.sin(w * t + ph))
             rates.append(a * w * np.cos(w * t + ph))
-        return (*out, *rates)
+        return cast(tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray],
+                    (*out, *rates))      # three angles, then their three rates
 
-    def attitude(self, t):
+    def attitude(self, t: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """``C_nb(t)`` (n, 3, 3) and ``omega_nb_b(t)`` (n, 3), rad/s.
 
         ``C_nb = Rz(-H) Rx(P) Ry(R)`` so ``omega_nb_b = Ry(R)^T Rx(P)^T
@@ -204,7 +207,7 @@ class VerticalChannel:
     time_constant: float = 100.0
     damping: float = 1.0 / math.sqrt(2.0)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if self.mode not in VERTICAL_MODES:
             raise ScenarioError(f"vertical channel mode must be one of {', '.join(VERTICAL_MODES)}, "
                                 f"got {self.mode!r}", key="mode")
@@ -213,7 +216,7 @@ class VerticalChannel:
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not v > 0:
                 raise ScenarioError(f"vertical loop {k} must be a positive number, got {v!r}", key=k)
 
-    def gains(self, g, R):
+    def gains(self, g: float | FloatArray, R: float | FloatArray) -> tuple[float, float | FloatArray]:
         """``(k1, k2)`` of the damped loop, 1/s and 1/s^2."""
         w0 = 1.0 / self.time_constant
         return 2.0 * self.damping * w0, w0 * w0 + 2.0 * g / R
@@ -230,16 +233,16 @@ class InitialErrors:
     velocity : (3,) m/s, ENU
     position : (3,) m, ENU
     """
-    attitude: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    position: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    attitude: FloatArray = field(default_factory=lambda: np.zeros(3))
+    velocity: FloatArray = field(default_factory=lambda: np.zeros(3))
+    position: FloatArray = field(default_factory=lambda: np.zeros(3))
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for k in ("attitude", "velocity", "position"):
             object.__setattr__(self, k, vector3(getattr(self, k), f"initial {k}", ScenarioError))
 
     @property
-    def vector(self):
+    def vector(self) -> FloatArray:
         """The 9 nav-state values in state order (psi, dv, dr)."""
         return np.concatenate([self.attitude, self.velocity, self.position])
 
@@ -281,7 +284,7 @@ class Measurement:
     end: float | None = None
     filter_sigma: float | None = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if self.kind not in AIDING_KINDS:
             raise ScenarioError(f"aiding measurement kind must be one of {AIDING_KINDS}, got {self.kind!r}")
         for k in ("sigma", "interval", "start", "end", "filter_sigma"):
@@ -304,16 +307,16 @@ class Measurement:
                                 f"at {self.first:g} s", key="end")
 
     @property
-    def first(self):
+    def first(self) -> float:
         """Time of the first update, s."""
         return self.interval if self.start is None else float(self.start)
 
     @property
-    def assumed_sigma(self):
+    def assumed_sigma(self) -> float:
         """The noise sigma the filter uses, same unit as ``sigma``."""
         return self.sigma if self.filter_sigma is None else self.filter_sigma
 
-    def times(self, duration):
+    def times(self, duration: float) -> FloatArray:
         """Update times in ``[first, min(end, duration)]``, s, (n,)."""
         last = duration if self.end is None else min(self.end, duration)
         if self.first > last * (1.0 + 1e-12):
@@ -347,7 +350,7 @@ class FilterModel:
     ignores: tuple[str, ...] = ()
     initial: InitialErrors | None = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if self.imus is not None:
             imus = (self.imus,) if isinstance(self.imus, ImuErrors) else tuple(self.imus)
             if not imus or not all(isinstance(i, ImuErrors) for i in imus):
@@ -367,11 +370,11 @@ class FilterModel:
             raise ScenarioError("filter initial must be an InitialErrors")
 
     @property
-    def is_truth(self):
+    def is_truth(self) -> bool:
         """True when the filter's model is the scenario's own (optimal filter)."""
         return self.imus is None and self.sigma_scale == 1.0 and not self.ignores and self.initial is None
 
-    def ignored(self, sensor, kind):
+    def ignored(self, sensor: str, kind: str) -> bool:
         """True when the filter leaves out ``kind`` of ``sensor`` ("gyro"/"accel")."""
         return kind in self.ignores or f"{sensor}_{kind}" in self.ignores
 
@@ -385,10 +388,10 @@ class Aiding:
     measurements : tuple of Measurement
     filter : FilterModel, what the filter assumes (default: the truth)
     """
-    measurements: tuple = ()
+    measurements: tuple[Measurement, ...] = ()
     filter: FilterModel = field(default_factory=FilterModel)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         ms = (self.measurements,) if isinstance(self.measurements, Measurement) else tuple(self.measurements)
         if not all(isinstance(m, Measurement) for m in ms):
             raise ScenarioError("aiding measurements must be Measurement objects")
@@ -434,7 +437,7 @@ class Scenario:
         :mod:`rinscov.linear.budget` ignore it (free inertial)
     """
     name: str
-    imus: tuple
+    imus: tuple[ImuErrors, ...]
     scheme: Scheme | None = None
     schedule: JointSchedule | None = None
     policy: Policy = "paper"
@@ -447,12 +450,12 @@ class Scenario:
     vertical: VerticalChannel = field(default_factory=VerticalChannel)
     initial: InitialErrors = field(default_factory=InitialErrors)
     output_step: float | None = None
-    budget_times: tuple = DEFAULT_BUDGET_TIMES
+    budget_times: tuple[float, ...] = DEFAULT_BUDGET_TIMES
     gauss_markov: bool = True
     description: str = ""
     aiding: Aiding | None = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         imus = tuple(self.imus) if not isinstance(self.imus, ImuErrors) else (self.imus,)
         object.__setattr__(self, "imus", imus)
         if not imus or not all(isinstance(i, ImuErrors) for i in imus):
@@ -523,7 +526,7 @@ class Scenario:
         if self.aiding is not None:
             self._check_aiding()
 
-    def _check_aiding(self):
+    def _check_aiding(self) -> None:
         a = self.aiding
         if not isinstance(a, Aiding):
             raise ScenarioError(f"scenario {self.name!r}: aiding must be an Aiding or None")
@@ -547,18 +550,18 @@ class Scenario:
         return None if self.schedule is None else Selector(self.schedule, self.policy)
 
     @property
-    def kind(self):
+    def kind(self) -> str:
         """``"joint"``, ``"single"`` or ``"strapdown"``."""
         if self.schedule is not None:
             return "joint"
         return "single" if self.scheme is not None else "strapdown"
 
     @property
-    def n_imu(self):
+    def n_imu(self) -> int:
         return len(self.imus)
 
     @property
-    def period(self):
+    def period(self) -> float | None:
         """Period of the rotation / fusion pattern, s (None for strapdown)."""
         if self.schedule is not None:
             return self.schedule.period
@@ -566,7 +569,7 @@ class Scenario:
             return self.scheme.period
         return None
 
-    def output_times(self):
+    def output_times(self) -> FloatArray:
         """Default output times: 0 to ``duration`` every ``output_step``
         (60 s by default), the end included, s."""
         dt = self.output_step or 60.0
@@ -574,4 +577,4 @@ class Scenario:
         t = np.arange(n + 1) * dt
         if self.duration - t[-1] > 1e-9 * self.duration:
             t = np.append(t, self.duration)
-        return t
+        return cast(FloatArray, t)      # float64 (numpy's hints say floating)

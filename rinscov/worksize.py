@@ -26,6 +26,7 @@ truth simulation
 """
 import math
 from dataclasses import dataclass
+from typing import cast
 
 from .errors import RinscovError
 from .scenario import Scenario
@@ -84,7 +85,7 @@ class WorkSize:
         return out
 
 
-def _bytes(n):
+def _bytes(n: float) -> str:
     for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
         if n < 1024 or unit == "PiB":
             return f"{n:.3g} {unit}"
@@ -120,7 +121,7 @@ def linear_work(sc: Scenario, n_outputs: int | None = None, covariance: bool = T
     all_steps = sc.duration / sc.step
     periodic = sc.period is not None and sc.vehicle.static
     if periodic:
-        steps = min(all_steps, sc.period / sc.step) + outs
+        steps = min(all_steps, cast(float, sc.period) / sc.step) + outs      # periodic: a period is given
         how = f"fast path: one {sc.period:g} s cycle at {sc.step:g} s and {outs:.3g} output times"
     else:
         steps = all_steps + outs
