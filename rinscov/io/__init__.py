@@ -7,8 +7,15 @@ The border between the outside world and the SI floats of the numerics:
 everything here reads or writes files; nothing numeric depends on it.
 """
 import os
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 from .tables import ModelFileError, kind_of, kind_of_data, read_toml
+
+if TYPE_CHECKING:
+    from ..imu import ImuErrors
+    from ..scenario import Scenario
+    from ..schemes import JointSchedule, Scheme
 
 __all__ = ["ModelFileError", "kind_name", "kind_of", "kind_of_data", "load", "read_toml"]
 
@@ -31,7 +38,7 @@ def kind_name(obj: object) -> str:
     raise TypeError(f"not a loaded model file: {type(obj).__name__}")
 
 
-def load(path: str | os.PathLike):
+def load(path: str | os.PathLike[str]) -> "ImuErrors | Scheme | JointSchedule | Scenario":
     """Load any model file (read once); returns the dataclass of its kind.
 
     Parameters
@@ -47,6 +54,8 @@ def load(path: str | os.PathLike):
     from .modelfiles import load_imu, load_schedule, load_scheme
     from .scenariofiles import load_scenario
     data = read_toml(path)
-    loader = {"imu": load_imu, "scheme": load_scheme, "schedule": load_schedule,
-              "scenario": load_scenario}[kind_of_data(data, path)]
+    loaders: dict[str, Callable[[str | os.PathLike[str], dict[str, Any]],
+                                ImuErrors | Scheme | JointSchedule | Scenario]]
+    loaders = {"imu": load_imu, "scheme": load_scheme, "schedule": load_schedule, "scenario": load_scenario}
+    loader = loaders[kind_of_data(data, path)]
     return loader(path, data)

@@ -12,9 +12,13 @@ import importlib.resources
 import os
 import shutil
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..errors import RinscovError
 from .tables import kind_of_data, read_toml
+
+if TYPE_CHECKING:
+    from ..scenario import Scenario
 
 PAPER_SCENARIOS = {
     "4pos_2.2": ("2.2", "4-position, IMU of sec. 2.2", "paper_section_2_2_4pos.toml"),
@@ -77,7 +81,7 @@ def listing() -> list[tuple[str, str, str]]:
     return out
 
 
-def copy_to(dest: str | os.PathLike, overwrite: bool = False) -> list[str]:
+def copy_to(dest: str | os.PathLike[str], overwrite: bool = False) -> list[str]:
     """Copy the built-in models into ``dest`` (created), keeping the folders.
 
     Parameters
@@ -112,7 +116,7 @@ def copy_to(dest: str | os.PathLike, overwrite: bool = False) -> list[str]:
     return written
 
 
-def paper_scenarios(directory: str | os.PathLike | None = None, section: str = "4.1") -> dict:
+def paper_scenarios(directory: str | os.PathLike[str] | None = None, section: str = "4.1") -> dict[str, "Scenario"]:
     """The paper's scenarios of one section as ``{label: Scenario}`` (for
     :func:`rinscov.linear.budget.reproduction_table` the section 4.1 ones).
 

@@ -6,6 +6,8 @@ One loader per kind of file, chosen by the file's top table: ``[imu]``,
 unknown keys are errors, so a misspelt key never passes silently.
 """
 import math
+import os
+from typing import Any, cast
 
 from .. import modulation
 from ..errors import RinscovError
@@ -25,9 +27,10 @@ _ACCEL_KEYS = {"bias": "accel", "vrw": "vrw", "scale": "ratio", "asymmetry": "ra
 ASYMMETRY_CONVENTIONS = ("half-difference", "full-difference")
 
 
-def _sensor(table, keys, white_key, rw_key, where, halve_asym):
+def _sensor(table: dict[str, Any], keys: dict[str, str], white_key: str, rw_key: str, where: str,
+            halve_asym: bool) -> SensorErrors:
     check_keys(table, keys, where)
-    kw = {}
+    kw: dict[str, Any] = {}
     for key, kind in keys.items():
         if key not in table:
             continue
@@ -51,7 +54,7 @@ def _sensor(table, keys, white_key, rw_key, where, halve_asym):
         raise ModelFileError(f"{where}: {exc}") from None
 
 
-def load_imu(path, data=None):
+def load_imu(path: str | os.PathLike[str], data: dict[str, Any] | None = None) -> ImuErrors:
     """:class:`ImuErrors` from an ``[imu]`` file.
 
     The file names its asymmetry convention (``asymmetry_convention =
@@ -82,7 +85,8 @@ def load_imu(path, data=None):
     notes = "; ".join(x for x in (string(head, "source", w), string(head, "notes", w),
                                   string(head, "misalignment_signs", w),
                                   f"asymmetry given as {conv}") if x)
-    return ImuErrors(name=string(head, "name", w), gyro=gyro, accel=accel, notes=notes)
+    return ImuErrors(name=cast(str, string(head, "name", w)), gyro=gyro, accel=accel,   # name: required
+                     notes=notes)
 
 
 # ----------------------------------------------------------------- schemes
@@ -91,7 +95,7 @@ _SEG_ROTATE = ("rotate", "angle", "rate", "accel", "label", "frame")
 _SEG_STOP = ("stop", "label", "symbol")
 
 
-def _segment(seg, defaults, where):
+def _segment(seg: object, defaults: dict[str, Any], where: str) -> Rotate | Stop:
     if not isinstance(seg, dict):
         raise ModelFileError(f"{where}: expected a table")
     if ("rotate" in seg) == ("stop" in seg):
@@ -123,7 +127,7 @@ def _segment(seg, defaults, where):
     return Stop(d, label=string(seg, "label", where, ""), symbol=string(seg, "symbol", where))
 
 
-def _cancellation(table, where):
+def _cancellation(table: dict[str, Any], where: str) -> Cancellation:
     check_keys(table, ("rest", "coupling", "tolerance"), where)
     for key in ("rest", "coupling"):
         v = table.get(key, [])
@@ -141,7 +145,7 @@ def _cancellation(table, where):
                         tolerance=float(tol))
 
 
-def load_scheme(path, data=None):
+def load_scheme(path: str | os.PathLike[str], data: dict[str, Any] | None = None) -> Scheme:
     """:class:`Scheme` from a ``[scheme]`` file, with derived dwells solved.
 
     Segments come from ``[[segment]]`` tables or from a PSINS row table
@@ -166,8 +170,8 @@ def load_scheme(path, data=None):
     if not isinstance(closed, bool):
         raise ModelFileError(f"{w}.closed: expected true or false, got {closed!r}")
     cancels = _cancellation(data.get("cancels", {}), f"{path}: cancels")
-    common = dict(name=string(head, "name", w), axes_frame=string(head, "axes_frame", w, "p"),
-                  closed=closed, cancels=cancels, description=string(head, "description", w, ""))
+    common: dict[str, Any] = dict(name=string(head, "name", w), axes_frame=string(head, "axes_frame", w, "p"),
+                                  closed=closed, cancels=cancels, description=string(head, "description", w, ""))
     if "psins_rows" in head:
         if "segment" in data:
             raise ModelFileError(f"{w}: give either psins_rows or [[segment]] tables, not both")
@@ -199,7 +203,7 @@ def load_scheme(path, data=None):
     return scheme
 
 
-def load_schedule(path, data=None):
+def load_schedule(path: str | os.PathLike[str], data: dict[str, Any] | None = None) -> JointSchedule:
     """:class:`JointSchedule` from a ``[schedule]`` file.
 
     Member schemes are loaded from the files each ``[[member]]`` names,
@@ -257,11 +261,12 @@ def load_schedule(path, data=None):
             if not t1 > t0:
                 raise ModelFileError(f"{wr}: the end {r[2]!r} must come after the start {r[1]!r}")
             rows.append((r[0] - 1, t0, t1))
-        tables.append(FusionTable(name=string(t, "name", wt), rows=tuple(rows),
+        tables.append(FusionTable(name=cast(str, string(t, "name", wt)), rows=tuple(rows),     # name: required
                                   description=string(t, "description", wt, "")))
     try:
-        schedule = JointSchedule(name=string(head, "name", w), schemes=tuple(schemes), lags=tuple(lags),
-                                 tables=tuple(tables), description=string(head, "description", w, ""),
+        schedule = JointSchedule(name=cast(str, string(head, "name", w)), schemes=tuple(schemes),  # name: required
+                                 lags=tuple(lags), tables=tuple(tables),
+                                 description=string(head, "description", w, ""),
                                  cancels=cancels, cancels_policies=tuple(policies))
     except SchemeError as exc:
         raise ModelFileError(f"{path}: {exc}") from None

@@ -64,6 +64,9 @@ when one kind comes with several patterns.
 Referenced files are resolved relative to the scenario file and loaded with
 :func:`rinscov.io.modelfiles.load_imu`, ``load_scheme`` and ``load_schedule``.
 """
+import os
+from typing import Any
+
 from ..scenario import (
     AIDING_KINDS,
     Aiding,
@@ -91,7 +94,7 @@ _SIGMA_KIND = {"position": "length", "depth": "length", "zero_velocity": "speed"
 _FILTER = ("imu", "imus", "sigma_scale", "ignores", "initial")
 
 
-def load_scenario(path, data=None):
+def load_scenario(path: str | os.PathLike[str], data: dict[str, Any] | None = None) -> Scenario:
     """:class:`~rinscov.scenario.Scenario` from a ``[scenario]`` file.
 
     Parameters
@@ -120,9 +123,9 @@ def load_scenario(path, data=None):
         schedule = load_schedule(*reference(path, head["schedule"], f"{w}.schedule", "schedule"))
     if "policy" in head and schedule is None:
         raise ModelFileError(f"{w}.policy: a fusion policy needs a schedule")
-    kw = dict(name=string(head, "name", w), description=string(head, "description", w, ""),
-              imus=imus, scheme=scheme, schedule=schedule,
-              policy=string(head, "policy", w, "paper"))
+    kw: dict[str, Any] = dict(name=string(head, "name", w), description=string(head, "description", w, ""),
+                              imus=imus, scheme=scheme, schedule=schedule,
+                              policy=string(head, "policy", w, "paper"))
     for k, kind in (("latitude", "angle"), ("longitude", "angle"), ("height", "length"),
                     ("duration", "time"), ("step", "time"), ("output_step", "time")):
         if k in head:
@@ -145,14 +148,14 @@ def load_scenario(path, data=None):
         wz = f"{path}: vertical"
         tab = data["vertical"]
         check_keys(tab, _VERTICAL, wz)
-        vk = {}
+        zk: dict[str, object] = {}
         if "mode" in tab:
-            vk["mode"] = string(tab, "mode", wz)
+            zk["mode"] = string(tab, "mode", wz)
         if "time_constant" in tab:
-            vk["time_constant"] = at(parse, tab["time_constant"], "time", f"{wz}.time_constant")
+            zk["time_constant"] = at(parse, tab["time_constant"], "time", f"{wz}.time_constant")
         if "damping" in tab:
-            vk["damping"] = at(parse, tab["damping"], "ratio", f"{wz}.damping")
-        kw["vertical"] = build(VerticalChannel, vk, wz)
+            zk["damping"] = at(parse, tab["damping"], "ratio", f"{wz}.damping")
+        kw["vertical"] = build(VerticalChannel, zk, wz)
     if "initial" in data:
         wi = f"{path}: initial"
         check_keys(data["initial"], _INITIAL, wi)
@@ -164,7 +167,8 @@ def load_scenario(path, data=None):
     return build(Scenario, kw, w)
 
 
-def _aiding(path, tab, vertical, vehicle):
+def _aiding(path: str | os.PathLike[str], tab: dict[str, Any], vertical: VerticalChannel,
+            vehicle: VehicleMotion) -> Aiding:
     """:class:`~rinscov.scenario.Aiding` from the ``[aiding]`` table."""
     wa = f"{path}: aiding"
     check_keys(tab, _AIDING, wa)
@@ -182,7 +186,7 @@ def _aiding(path, tab, vertical, vehicle):
         for j, item in enumerate(items):
             wm = f"{wa}.{kind}" + (f"[{j}]" if isinstance(tab[kind], list) else "")
             check_keys(item, _MEASUREMENT, wm, required=("sigma", "interval"))
-            mk = {"kind": kind}
+            mk: dict[str, object] = {"kind": kind}
             for k in _MEASUREMENT:
                 if k in item:
                     unit = _SIGMA_KIND[kind] if k in ("sigma", "filter_sigma") else "time"
@@ -191,7 +195,7 @@ def _aiding(path, tab, vertical, vehicle):
     if not meas:
         raise ModelFileError(f"{wa}: no measurement table; give at least one of "
                              f"{', '.join('[aiding.' + k + ']' for k in AIDING_KINDS)}")
-    fk = {}
+    fk: dict[str, object] = {}
     if "filter" in tab:
         wf = f"{wa}.filter"
         ft = tab["filter"]

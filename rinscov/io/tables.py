@@ -8,9 +8,13 @@ reading); the text must be UTF-8; nesting is bounded.  Every problem is a
 import os
 import stat
 import tomllib
+from collections.abc import Callable, Collection, Iterable
 from pathlib import Path
+from typing import Any, TypeVar, overload
 
 from ..errors import RinscovError
+
+T = TypeVar("T")
 
 MAX_FILE_BYTES = 1 << 20
 """Largest model file read (1 MiB; the built-in ones are a few kB)."""
@@ -23,7 +27,7 @@ class ModelFileError(RinscovError):
     """A model file that cannot be used; the message says where and why."""
 
 
-def read_toml(path: str | os.PathLike) -> dict:
+def read_toml(path: str | os.PathLike[str]) -> dict[str, Any]:
     """Parsed TOML of ``path``.
 
     Parameters
@@ -77,8 +81,8 @@ def read_toml(path: str | os.PathLike) -> dict:
     return data
 
 
-def _check_depth(data, path):
-    stack = [(data, 0)]
+def _check_depth(data: dict[str, Any], path: str | os.PathLike[str]) -> None:
+    stack: list[tuple[object, int]] = [(data, 0)]
     while stack:
         node, depth = stack.pop()
         if depth > MAX_DEPTH:
@@ -89,7 +93,7 @@ def _check_depth(data, path):
             stack.extend((v, depth + 1) for v in node)
 
 
-def kind_of_data(data: dict, path: str | os.PathLike) -> str:
+def kind_of_data(data: dict[str, Any], path: str | os.PathLike[str]) -> str:
     """The kind of a parsed model file: its one top table.
 
     Parameters
@@ -113,7 +117,7 @@ def kind_of_data(data: dict, path: str | os.PathLike) -> str:
     return kinds[0]
 
 
-def kind_of(path: str | os.PathLike) -> str:
+def kind_of(path: str | os.PathLike[str]) -> str:
     """``"imu"``, ``"scheme"``, ``"schedule"`` or ``"scenario"``: the kind of
     the model file ``path`` (reads it; see :func:`kind_of_data`).
 
@@ -125,7 +129,7 @@ def kind_of(path: str | os.PathLike) -> str:
     return kind_of_data(read_toml(path), path)
 
 
-def check_keys(table, allowed, where: str, required=()) -> None:
+def check_keys(table: object, allowed: Collection[str], where: str, required: Iterable[str] = ()) -> None:
     """Raise unless ``table`` is a table with only ``allowed`` keys and every
     ``required`` one.
 
@@ -149,7 +153,11 @@ def check_keys(table, allowed, where: str, required=()) -> None:
         raise ModelFileError(f"{where}: missing key(s) {', '.join(missing)}")
 
 
-def string(table: dict, key: str, where: str, default: str | None = None) -> str | None:
+@overload
+def string(table: dict[str, Any], key: str, where: str, default: str) -> str: ...
+@overload
+def string(table: dict[str, Any], key: str, where: str, default: None = None) -> str | None: ...
+def string(table: dict[str, Any], key: str, where: str, default: str | None = None) -> str | None:
     """``table[key]`` as a string (or ``default``); another type is an error.
 
     Parameters
@@ -169,7 +177,7 @@ def string(table: dict, key: str, where: str, default: str | None = None) -> str
     return v
 
 
-def at(fn, *args):
+def at(fn: Callable[..., T], *args: Any) -> T:
     """``fn(*args)``, with any :class:`RinscovError` it raises turned into a
     :class:`ModelFileError` of the same text (the numerics' messages name
     the file and key the loader passed them).
@@ -189,7 +197,7 @@ def at(fn, *args):
         raise ModelFileError(str(exc)) from None
 
 
-def build(cls, kw: dict, where: str):
+def build(cls: type[T], kw: dict[str, Any], where: str) -> T:
     """``cls(**kw)`` for a dataclass read from a file; an error that names a
     field (:attr:`RinscovError.key`) is reported at that key of ``where``.
 
@@ -210,7 +218,7 @@ def build(cls, kw: dict, where: str):
         raise ModelFileError(f"{where}: {exc}") from None
 
 
-def resolve(base: str | os.PathLike, rel: str) -> str:
+def resolve(base: str | os.PathLike[str], rel: str) -> str:
     """``rel`` relative to the folder of the file ``base`` (absolute paths stay).
 
     Parameters
@@ -223,7 +231,7 @@ def resolve(base: str | os.PathLike, rel: str) -> str:
     return rel if os.path.isabs(rel) else os.path.join(os.path.dirname(os.path.abspath(base)), rel)
 
 
-def reference(base, rel, where: str, expected: str) -> tuple[str, dict]:
+def reference(base: str | os.PathLike[str], rel: object, where: str, expected: str) -> tuple[str, dict[str, Any]]:
     """A model file named inside another one: its path and parsed contents.
 
     Parameters

@@ -15,6 +15,7 @@ import numpy as np
 import pint
 from pint.util import to_units_container
 
+from ..checks import FloatArray
 from ..errors import RinscovError
 
 _UREG: pint.UnitRegistry = pint.UnitRegistry()
@@ -45,7 +46,7 @@ class UnitError(RinscovError):
     """A quantity with a missing, unknown or wrong unit."""
 
 
-def _normalise(text):
+def _normalise(text: str) -> str:
     t = text.replace("µ", "u").replace("μ", "u").replace("°", " deg").replace("″", " arcsec")
     t = re.sub(r"sqrt\(([^()]*)\)", r"(\1)**0.5", t)
     t = re.sub(r"√\s*([A-Za-z]+)", r"(\1)**0.5", t)
@@ -63,7 +64,7 @@ _POWER = re.compile(r"\*\*\s*\(?\s*([-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]
 _CHAIN = re.compile(r"\*\*\s*\(?\s*[-+]?[0-9.eE+-]+\s*\)?\s*\*\*")
 
 
-def _screen(text, where, desc, example):
+def _screen(text: str, where: str, desc: str, example: str) -> None:
     """Refuse, before pint sees it, a string whose evaluation could take
     unbounded time or memory (pint evaluates ``10**10**10`` exactly)."""
     if len(text) > MAX_TEXT:
@@ -77,7 +78,7 @@ def _screen(text, where, desc, example):
                             f"of a unit (|power| <= {MAX_EXPONENT:g}), got {text!r}")
 
 
-def _describe(q):
+def _describe(q: pint.Quantity) -> str:
     dim = str(q.dimensionality)
     ang = dict(to_units_container(q.to_base_units().units)).get("radian", 0)
     s = "dimensionless" if dim == "dimensionless" else dim
@@ -86,7 +87,7 @@ def _describe(q):
     return s
 
 
-def parse(value, kind, where="value"):
+def parse(value: object, kind: str, where: str = "value") -> float:
     """SI float of a quantity string.
 
     Parameters
@@ -114,7 +115,7 @@ def parse(value, kind, where="value"):
     text = _normalise(value)
     _screen(text, where, desc, example)
     try:
-        q = _UREG.Quantity(text)
+        q: pint.Quantity = _UREG.Quantity(text)
     except Exception as exc:   # pint raises several unrelated types (and OverflowError)
         raise UnitError(f"{where}: cannot read {value!r} as {desc} such as '{example}' ({exc})") from None
     if not isinstance(q, pint.Quantity):
@@ -122,7 +123,7 @@ def parse(value, kind, where="value"):
     try:
         base = q.to_base_units()
         got_ang = dict(to_units_container(base.units)).get("radian", 0)
-        ref = _UREG.Quantity(_normalise(example))
+        ref: pint.Quantity = _UREG.Quantity(_normalise(example))
         if q.dimensionality != ref.dimensionality or abs(got_ang - ang_power) > 1e-12:
             raise UnitError(f"{where}: expected {desc} such as '{example}' (dimension {_describe(ref)}), "
                             f"got {value!r} of dimension {_describe(q)}")
@@ -136,7 +137,7 @@ def parse(value, kind, where="value"):
     return mag
 
 
-def parse_vector(value, kind, where="value"):
+def parse_vector(value: object, kind: str, where: str = "value") -> FloatArray:
     """Scalar (broadcast to 3) or list of 3 quantities -> (3,) SI array.
 
     Parameters
@@ -159,7 +160,7 @@ def parse_vector(value, kind, where="value"):
     return np.full(3, parse(value, kind, where))
 
 
-def parse_matrix(value, kind, where="value"):
+def parse_matrix(value: object, kind: str, where: str = "value") -> FloatArray:
     """Scalar (all off-diagonal elements) or 3x3 nested list -> (3, 3) SI.
 
     Parameters
