@@ -9,12 +9,15 @@ member scheme.  A file that cannot be read becomes an error row (exit 2), not
 a traceback.  Renderers: terminal text, JSON and JUnit XML.
 """
 import json
+from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass, field
+from typing import cast
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
 from . import modulation
+from .checks import FloatArray
 from .earth import DEG, DEG_PER_H
 from .errors import RinscovError
 from .fusion import Selector, policy_names
@@ -38,16 +41,17 @@ class GateRow:
 
 @dataclass
 class GateReport:
-    rows: list = field(default_factory=list)
-    errors: list = field(default_factory=list)    # (file, message)
+    rows: list[GateRow] = field(default_factory=list)
+    errors: list[tuple[str, str]] = field(default_factory=list)    # (file, message)
     lat: float = 45.0 * DEG
 
     @property
-    def passed(self):
+    def passed(self) -> bool:
         return not self.errors and all(r.passed for r in self.rows)
 
 
-def joint_claims(schedule: JointSchedule, lat, C_nb=None, path=""):
+def joint_claims(schedule: JointSchedule, lat: float, C_nb: FloatArray | None = None,
+                 path: str = "") -> list[GateRow]:
     """Evaluate a joint schedule's fused-data claims for every policy it names.
 
     Parameters
@@ -82,7 +86,7 @@ def joint_claims(schedule: JointSchedule, lat, C_nb=None, path=""):
     return rows
 
 
-def check_files(paths, lat_deg=45.0):
+def check_files(paths: Iterable[str], lat_deg: float = 45.0) -> GateReport:
     """Evaluate every file; returns a :class:`GateReport`.
 
     Parameters
@@ -121,16 +125,16 @@ def check_files(paths, lat_deg=45.0):
     return rep
 
 
-def _fmt_table(columns, rows):
+def _fmt_table(columns: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
     w = [max(len(str(c)), *(len(str(r[i])) for r in rows)) if rows else len(str(c))
          for i, c in enumerate(columns)]
-    def line(r):
+    def line(r: Sequence[str]) -> str:
         return "  ".join(str(v).ljust(w[i]) if i < 2 or not _num(v) else str(v).rjust(w[i])
                                    for i, v in enumerate(r))
     return "\n".join([line(columns), "  ".join("-" * x for x in w)] + [line(r) for r in rows])
 
 
-def _num(v):
+def _num(v: str) -> bool:
     try:
         float(v)
         return True
@@ -138,7 +142,7 @@ def _num(v):
         return False
 
 
-def to_text(rep: GateReport):
+def to_text(rep: GateReport) -> str:
     """Human-readable table of a gate report: one line per claim, the file
     errors, and a pass/fail summary.
 
@@ -160,7 +164,7 @@ def to_text(rep: GateReport):
     return "\n".join(out)
 
 
-def to_json(rep: GateReport):
+def to_json(rep: GateReport) -> str:
     """JSON of a gate report: ``passed``, ``latitude_deg``, the claims and the
     file errors.
 
@@ -174,7 +178,7 @@ def to_json(rep: GateReport):
                        "errors": [{"file": f, "message": m} for f, m in rep.errors]}, indent=1)
 
 
-def to_junit(rep: GateReport):
+def to_junit(rep: GateReport) -> str:
     """JUnit XML: one test suite per file, one test case per claim.
 
     Parameters
@@ -205,12 +209,12 @@ def to_junit(rep: GateReport):
 
 
 # ------------------------------------------------------------- integrals
-def _vec(v):
+def _vec(v: Iterable[float]) -> str:
     return "[" + ", ".join(f"{x: .4e}" for x in v) + "]"
 
 
-def integrals_report(path, lat_deg=45.0, symbolic=False, as_json=False, policy=None, imu_file=None,
-                     mode="all"):
+def integrals_report(path: str, lat_deg: float = 45.0, symbolic: bool = False, as_json: bool = False,
+                     policy: str | None = None, imu_file: str | None = None, mode: str = "all") -> str:
     """Text or JSON of the per-term cycle integrals of a scheme or schedule.
 
     Parameters
@@ -243,6 +247,7 @@ def integrals_report(path, lat_deg=45.0, symbolic=False, as_json=False, policy=N
             raise RinscovError(f"expected an [imu] file, {imu_file} is a [{kind_of_data(data, imu_file)}] file",
                                key="--imu")
         imu = load_imu(imu_file, data)
+    subjects: list[tuple[str, Scheme, Selector | None, int | None]]     # (name, scheme, selector, IMU index)
     if isinstance(obj, Scheme):
         if policy is not None:
             raise RinscovError(f"a fusion policy applies only to a joint schedule; {path} is a single scheme",
@@ -253,9 +258,9 @@ def integrals_report(path, lat_deg=45.0, symbolic=False, as_json=False, policy=N
         if policy not in policy_names(obj):
             raise RinscovError(f"unknown fusion policy {policy!r}; {path} accepts "
                                f"{', '.join(policy_names(obj))}", key="--policy")
-        sel = Selector(obj, policy)
-        subjects = [(f"{obj.name} / IMU {k + 1} / policy {policy}", obj.schemes[k], sel, k)
-                    for k in range(sel.n_imu)]
+        selector = Selector(obj, policy)
+        subjects = [(f"{obj.name} / IMU {k + 1} / policy {policy}", obj.schemes[k], selector, k)
+                    for k in range(selector.n_imu)]
     else:
         raise ModelFileError(f"{path}: 'integrals' takes scheme or schedule files, this is an "
                              f"{kind_of(path)} file")
@@ -268,7 +273,7 @@ def integrals_report(path, lat_deg=45.0, symbolic=False, as_json=False, policy=N
             if sel is None:
                 table = sym.symbolic_table(scheme)
             else:
-                B = sym.weighted_bias_matrix(sel, k)
+                B = sym.weighted_bias_matrix(sel, cast(int, k))       # an IMU index comes with a selector
                 table = {t: sym.sp.simplify(B[:, modulation.term_info(t).axis] * sym.error_symbol(t))
                          for t in modulation.TERMS if "_bias_" in t}
                 out.append("  (fused data: only stopped-IMU data is used, so every coupling integral is 0)")
@@ -287,7 +292,7 @@ def integrals_report(path, lat_deg=45.0, symbolic=False, as_json=False, policy=N
             if sel is None:
                 ints = modulation.term_integrals(scheme, lat=lat, mode=m)
             else:
-                ints = modulation.weighted_term_integrals(sel, k, lat=lat, mode=m)
+                ints = modulation.weighted_term_integrals(sel, cast(int, k), lat=lat, mode=m)
             for term, I in ints.items():
                 info = modulation.term_info(term)
                 if (info.kind == "bias" and m != "rest") or (info.sensor == "accel" and m == "coupling"):
