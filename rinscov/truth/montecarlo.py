@@ -29,17 +29,23 @@ import multiprocessing
 import os
 import signal
 import time as _time
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from typing import TypeAlias, cast
 
 import numpy as np
 
-from .config import TruthConfigError
+from ..checks import FloatArray
+from .config import TruthConfig, TruthConfigError
 from .inject import draw_errors, parameter_vector
 from .results import MonteCarloResult, run_metadata
 from .simulate import simulate
 
+_RunOutput: TypeAlias = tuple[FloatArray, FloatArray, FloatArray]      # errors, parameters, time
+_Task: TypeAlias = tuple[int, TruthConfig, np.random.SeedSequence, str]   # index, config, run seed, draw
 
-def run_one(config, run_seed, draw="normal"):
+
+def run_one(config: TruthConfig, run_seed: np.random.SeedSequence, draw: str = "normal") -> _RunOutput:
     """One Monte Carlo run: ``(errors (n_t, 9), parameters (n_imu, 30), time)``."""
     param_ss, noise_ss = run_seed.spawn(2)
     rng = np.random.Generator(np.random.PCG64(param_ss))
@@ -48,12 +54,14 @@ def run_one(config, run_seed, draw="normal"):
     return res.states, np.stack([parameter_vector(i) for i in imus]), res.time
 
 
-def _task(args):
+def _task(args: _Task) -> tuple[int, _RunOutput]:
     index, config, run_seed, draw = args
     return index, run_one(config, run_seed, draw)
 
 
-def monte_carlo(config, n_runs, workers=None, scheduler=None, progress=None, seed=None, draw="normal"):
+def monte_carlo(config: TruthConfig, n_runs: int, workers: int | None = None, scheduler: object | None = None,
+                progress: Callable[[int, int], object] | None = None,
+                seed: int | np.random.SeedSequence | None = None, draw: str = "normal") -> MonteCarloResult:
     """N truth runs with randomly drawn sensor errors.
 
     Parameters
@@ -82,10 +90,10 @@ def monte_carlo(config, n_runs, workers=None, scheduler=None, progress=None, see
     root = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     tasks = [(r, config, s, draw) for r, s in enumerate(root.spawn(n_runs))]
     t_wall = _time.perf_counter()
-    results = [None] * n_runs
+    results = cast(list[_RunOutput], [None] * n_runs)      # every run's slot is filled before it is read
     done = 0
 
-    def collect(index, value):
+    def collect(index: int, value: _RunOutput) -> None:
         nonlocal done
         results[index] = value
         done += 1
@@ -118,12 +126,12 @@ def monte_carlo(config, n_runs, workers=None, scheduler=None, progress=None, see
     return MonteCarloResult(time=results[0][2], errors=errors, parameters=params, metadata=meta)
 
 
-def _ignore_sigint():
+def _ignore_sigint() -> None:
     """Worker initializer: Ctrl-C is the parent's to handle (it ends the workers)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _end_pool(pool, timeout=5.0):
+def _end_pool(pool: ProcessPoolExecutor, timeout: float = 5.0) -> None:
     """Cancel the runs of ``pool`` that have not started and end its worker
     processes now (SIGTERM, then SIGKILL after ``timeout`` s), joining them."""
     procs = list((getattr(pool, "_processes", None) or {}).values())   # shutdown() forgets them
@@ -138,7 +146,7 @@ def _end_pool(pool, timeout=5.0):
             p.join(timeout)
 
 
-def _run_dask(tasks, scheduler, collect):
+def _run_dask(tasks: list[_Task], scheduler: object, collect: Callable[[int, _RunOutput], None]) -> str:
     from distributed import Client
     from distributed import as_completed as dask_completed
     if isinstance(scheduler, Client):
