@@ -20,15 +20,18 @@ fusion FILE
     deterministic position error at the last budget time itself).  The
     design is compared with the ``paper`` and ``hold`` policies.
 """
+import argparse
 import math
 from dataclasses import fields, replace
+from typing import Any, cast
 
 from .. import design
+from ..imu import ImuErrors
 from ..scenario import Scenario
-from ..schemes import JointSchedule, SchemeError, Stop
+from ..schemes import JointSchedule, Scheme, SchemeError, Stop
 
 
-def _symbolic_scheme(path):
+def _symbolic_scheme(path: str) -> tuple[Scheme, Scheme, tuple[str, ...] | None]:
     """The scheme of ``path`` with its derived dwells made free again, and
     the file's ``[derive] null`` list (or None)."""
     from ..io import kind_of_data, read_toml
@@ -46,7 +49,7 @@ def _symbolic_scheme(path):
     return replace(scheme, segments=segs), scheme, tuple(null) if null else None
 
 
-def run_dwell(args):
+def run_dwell(args: argparse.Namespace) -> int:
     """``rinscov design dwell``: design the dwells of a scheme file
     (:func:`rinscov.design.design_dwells`) and compare them with the file's
     own derivation; ``args`` are the parsed arguments; returns 0.
@@ -66,7 +69,7 @@ def run_dwell(args):
     return 0
 
 
-def _fusion_inputs(path):
+def _fusion_inputs(path: str) -> tuple[JointSchedule, tuple[ImuErrors, ...] | None, Scenario | None]:
     from ..io import kind_name, load
     obj = load(path)
     if isinstance(obj, JointSchedule):
@@ -78,7 +81,7 @@ def _fusion_inputs(path):
     raise SchemeError(f"{path}: 'design fusion' takes a [schedule] or [scenario] file, not [{kind_name(obj)}]")
 
 
-def _scenario_kw(sc):
+def _scenario_kw(sc: Scenario) -> dict[str, Any]:
     """The fields of a scenario that the propagations of a design keep."""
     skip = {"name", "imus", "scheme", "schedule", "policy", "latitude", "duration", "description"}
     return {f.name: getattr(sc, f.name) for f in fields(sc) if f.name not in skip}
@@ -87,7 +90,7 @@ def _scenario_kw(sc):
 POSITION_OBJECTIVES = {"position": "sigma", "position_det": "deterministic"}
 
 
-def run_fusion(args):
+def run_fusion(args: argparse.Namespace) -> int:
     """``rinscov design fusion``: design fusion weights for a schedule or
     scenario file (:func:`rinscov.design.design_fusion`, or
     :func:`rinscov.design.design_fusion_position` for the position
@@ -101,9 +104,11 @@ def run_fusion(args):
         if scenario is None:
             raise SchemeError(f"objective {objective!r} needs a [scenario] file (IMUs, latitude)")
         at = max(scenario.budget_times)
-        res = design.design_fusion_position(schedule, imus, POSITION_OBJECTIVES[objective], at=at,
-                                            latitude=scenario.latitude, scenario_kw=_scenario_kw(scenario))
-        print(res.to_text())
+        imus = cast(tuple[ImuErrors, ...], imus)        # a scenario file gives its IMUs
+        position_design = design.design_fusion_position(schedule, imus, POSITION_OBJECTIVES[objective], at=at,
+                                                        latitude=scenario.latitude,
+                                                        scenario_kw=_scenario_kw(scenario))
+        print(position_design.to_text())
         return 0
     res = design.design_fusion(schedule, objective=objective, imus=imus)
     print(res.to_text())
@@ -111,6 +116,7 @@ def run_fusion(args):
         print("  (no IMU error sets: unit white noise and unit biases per IMU; give a scenario "
               "file for the sensors' values)")
         return 0
+    scenario = cast(Scenario, scenario)         # the IMUs come from a scenario file
     at = max(scenario.budget_times)
     kw = _scenario_kw(scenario)
     print(f"  horizontal position error at {at / 3600:g} h (linear model, stated values; 1-sigma):")
@@ -120,7 +126,7 @@ def run_fusion(args):
     return 0
 
 
-def run(args):
+def run(args: argparse.Namespace) -> int:
     """Entry point of ``rinscov design``; returns the exit status."""
     if args.what == "dwell":
         return run_dwell(args)

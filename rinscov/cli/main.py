@@ -9,9 +9,18 @@ import re
 import signal
 import sys
 import threading
+from collections.abc import Callable, Sequence
+from types import FrameType
+from typing import TYPE_CHECKING, Any, Literal, NoReturn, overload
 
 from .. import __version__
 from ..errors import RinscovError
+
+if TYPE_CHECKING:
+    from ..linear.propagate import PropagationResult
+    from ..scenario import Scenario
+    from ..truth.results import MonteCarloResult, TruthResult
+    from ..worksize import WorkSize
 
 EXIT_OK, EXIT_FAIL, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -19,11 +28,18 @@ EXIT_OK, EXIT_FAIL, EXIT_BAD_INPUT = 0, 1, 2
 class _Parser(argparse.ArgumentParser):
     """argparse with rinscov's one-line error (exit 2, no usage dump)."""
 
-    def error(self, message):
+    def error(self, message: str) -> NoReturn:
         self.exit(EXIT_BAD_INPUT, f"rinscov: error: {self.prog}: {message} (see '{self.prog} --help')\n")
 
 
-def _number(text, option, lo=-math.inf, hi=math.inf, integer=False, unit=""):
+@overload
+def _number(text: str, option: str, lo: float = ..., hi: float = ..., integer: Literal[False] = ...,
+            unit: str = ...) -> float: ...
+@overload
+def _number(text: str, option: str, lo: float = ..., hi: float = ..., *, integer: Literal[True],
+            unit: str = ...) -> int: ...
+def _number(text: str, option: str, lo: float = -math.inf, hi: float = math.inf, integer: bool = False,
+            unit: str = "") -> float:
     """A finite number within ``[lo, hi]`` from an option's text."""
     try:
         v = int(text) if integer else float(text)
@@ -36,39 +52,39 @@ def _number(text, option, lo=-math.inf, hi=math.inf, integer=False, unit=""):
     return v
 
 
-def _latitude(text):
+def _latitude(text: str) -> float:
     return _number(text, "--lat", -90.0, 90.0, unit="deg")
 
 
-def _positive_int(text):
+def _positive_int(text: str) -> int:
     return _number(text, "", 1, math.inf, integer=True)
 
 
-def _rate(text):
+def _rate(text: str) -> float:
     v = _number(text, "--rate", 0.0, math.inf, unit="Hz")
     if not v > 0:
         raise argparse.ArgumentTypeError(f"the sample rate must be positive, got {text} Hz")
     return v
 
 
-def _seed(text):
+def _seed(text: str) -> int:
     return _number(text, "--seed", 0, 2**63 - 1, integer=True)
 
 
-def _positive_seconds(text):
+def _positive_seconds(text: str) -> float:
     v = _number(text, "", 0.0, math.inf, unit="s")
     if not v > 0:
         raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text}")
     return v
 
 
-def _scheduler(text):
+def _scheduler(text: str) -> str:
     if not re.fullmatch(r"(tcp|tls|ucx|ws|wss|inproc)://[^\s/]+(:[0-9]+)?/?|[A-Za-z0-9.\-]+:[0-9]+", text):
         raise argparse.ArgumentTypeError(f"expected a Dask scheduler address such as tcp://host:8786, got {text!r}")
     return text
 
 
-def _writable(path, option):
+def _writable(path: str | None, option: str) -> str | None:
     """Check an output path before any work starts."""
     from ..atomic import check_writable
     if path:
@@ -79,7 +95,8 @@ def _writable(path, option):
     return path
 
 
-def _scenario(args, work=None, **work_kw):
+def _scenario(args: argparse.Namespace, work: Callable[..., "WorkSize"] | None = None,
+              **work_kw: Any) -> "Scenario":
     """Load ``args.scenario`` and refuse it when the command's work estimate
     (:mod:`rinscov.worksize`) is too large."""
     from .. import worksize
@@ -93,14 +110,14 @@ def _scenario(args, work=None, **work_kw):
     return sc
 
 
-def _progress(desc, disable=False):
+def _progress(desc: str, disable: bool = False) -> Callable[[float, float], None] | None:
     """A tqdm-backed ``progress(done, total)`` callback, or None."""
     if disable:
         return None
     from tqdm import tqdm
-    bar = {"bar": None}
+    bar: dict[str, Any] = {"bar": None}
 
-    def cb(done, total):
+    def cb(done: float, total: float) -> None:
         if bar["bar"] is None:
             bar["bar"] = tqdm(total=total, desc=desc, unit="step", leave=False, file=sys.stderr,
                               mininterval=0.3)
@@ -111,7 +128,7 @@ def _progress(desc, disable=False):
     return cb
 
 
-def _times(text, option="--times"):
+def _times(text: str, option: str = "--times") -> list[float]:
     """"1h,24h,72h" (or "1 h, 24 h") -> seconds, positive."""
     from ..io.units import UnitError, parse
     out = []
@@ -127,7 +144,7 @@ def _times(text, option="--times"):
     return out
 
 
-def cmd_integrals(args):
+def cmd_integrals(args: argparse.Namespace) -> int:
     """``rinscov integrals``: print the per-term cycle integrals of a scheme or
     schedule (:func:`rinscov.gate.integrals_report`); ``args`` are the parsed
     command-line arguments; returns the exit status.
@@ -138,7 +155,7 @@ def cmd_integrals(args):
     return EXIT_OK
 
 
-def cmd_check(args):
+def cmd_check(args: argparse.Namespace) -> int:
     """``rinscov check``: evaluate the ``[cancels]`` claims of model files
     (:func:`rinscov.gate.check_files`), optionally writing JUnit XML; ``args``
     are the parsed arguments.  Returns 0 when every claim passes, 1 when one
@@ -156,7 +173,7 @@ def cmd_check(args):
     return EXIT_OK if report.passed else EXIT_FAIL
 
 
-def cmd_propagate(args):
+def cmd_propagate(args: argparse.Namespace) -> int:
     """``rinscov propagate``: propagate a scenario's linear error model
     (:func:`rinscov.linear.propagate.propagate_scenario`), print a summary and
     optionally write CSV or JSON; ``args`` are the parsed arguments; returns
@@ -178,7 +195,7 @@ def cmd_propagate(args):
     return EXIT_OK
 
 
-def _propagation_summary(res):
+def _propagation_summary(res: "PropagationResult") -> str:
     """A few rows of a PropagationResult: position, velocity, attitude."""
     import numpy as np
 
@@ -197,14 +214,14 @@ def _propagation_summary(res):
     return "\n".join(lines)
 
 
-def cmd_budget(args):
+def cmd_budget(args: argparse.Namespace) -> int:
     """``rinscov budget``: error budget of a scenario
     (:func:`rinscov.linear.budget.budget_scenario`) as text, Markdown, CSV or JSON;
     ``args`` are the parsed arguments; returns the exit status.
     """
     from ..linear.budget import budget_scenario
     _writable(args.output, "--output")
-    kw = {"times": tuple(_times(args.times))} if args.times else {}
+    kw: dict[str, Any] = {"times": tuple(_times(args.times))} if args.times else {}
     sc = _scenario(args)
     res = budget_scenario(sc, **kw)
     fmt = {"text": res.to_text, "markdown": res.to_markdown, "csv": res.to_csv, "json": res.to_json}[args.format]
@@ -216,7 +233,7 @@ def cmd_budget(args):
     return EXIT_OK
 
 
-def cmd_kalman(args):
+def cmd_kalman(args: argparse.Namespace) -> int:
     """``rinscov kalman``: covariance analysis of a scenario's aiding
     (:func:`rinscov.linear.kalman.kalman_scenario`), or with ``--fix-table`` the
     fix-interval table (:func:`rinscov.linear.kalman.fix_interval_table`); ``args``
@@ -237,7 +254,7 @@ def cmd_kalman(args):
         if args.intervals:
             intervals = tuple(None if x.strip().lower() == "none" else _times(x, "--intervals")[0]
                               for x in args.intervals.split(","))
-        kw = {"intervals": intervals} if intervals else {}
+        kw: dict[str, Any] = {"intervals": intervals} if intervals else {}
         shortest = min((x for x in intervals or () if x is not None), default=None)
         if shortest is not None:
             updates = sc.duration / shortest
@@ -249,8 +266,8 @@ def cmd_kalman(args):
         if not sigma > 0:
             raise RinscovError(f"the fix sigma must be positive, got {args.sigma!r}", key="--sigma")
         fm = sc.aiding.filter if sc.aiding is not None else None
-        res = kalman.fix_interval_table(sc, sigma=sigma, filter_model=fm, **kw)
-        print(res.to_markdown() if args.markdown else res.to_text())
+        table = kalman.fix_interval_table(sc, sigma=sigma, filter_model=fm, **kw)
+        print(table.to_markdown() if args.markdown else table.to_text())
         return EXIT_OK
     if sc.aiding is None:
         from ..scenario import ScenarioError
@@ -263,7 +280,7 @@ def cmd_kalman(args):
     return EXIT_OK
 
 
-def cmd_simulate(args):
+def cmd_simulate(args: argparse.Namespace) -> int:
     """``rinscov simulate``: one nonlinear truth run of a scenario, or a Monte
     Carlo set of them, with a short summary and optional NetCDF/MAT output;
     ``args`` are the parsed arguments; returns the exit status.
@@ -303,6 +320,7 @@ def cmd_simulate(args):
         print(f"note: duration rounded down to {cfg.duration:g} s, a whole number of output intervals "
               f"({cfg.output_interval:g} s)", file=sys.stderr)
     progress = _progress("simulate", args.quiet)
+    res: MonteCarloResult | TruthResult
     if args.monte_carlo:
         from ..truth.montecarlo import monte_carlo
         res = monte_carlo(cfg, args.monte_carlo, workers=args.workers, scheduler=args.scheduler,
@@ -328,7 +346,7 @@ def cmd_simulate(args):
     return EXIT_OK
 
 
-def cmd_models(args):
+def cmd_models(args: argparse.Namespace) -> int:
     """``rinscov models list`` prints the built-in model files;
     ``rinscov models copy DIR`` copies them into ``DIR`` as a starting point
     (:mod:`rinscov.io.builtin`); ``args`` are the parsed arguments; returns
@@ -352,7 +370,7 @@ def cmd_models(args):
     return EXIT_OK
 
 
-def cmd_validate(args):
+def cmd_validate(args: argparse.Namespace) -> int:
     """``rinscov validate FILE ...``: load each model file and run every
     load-time check (:func:`rinscov.io.load`); prints one line per file and
     stops at the first bad one (exit 2); ``args`` are the parsed arguments.
@@ -373,7 +391,7 @@ def cmd_validate(args):
     return EXIT_OK
 
 
-def cmd_report(args):
+def cmd_report(args: argparse.Namespace) -> int:
     """``rinscov report``: build a report preset
     (:func:`rinscov.report.paper.build`) and print where it was written;
     ``args`` are the parsed arguments; returns the exit status.
@@ -385,7 +403,7 @@ def cmd_report(args):
     return EXIT_OK
 
 
-def cmd_design(args):
+def cmd_design(args: argparse.Namespace) -> int:
     """``rinscov design``: dwell or fusion design
     (:func:`rinscov.cli.design.run`); ``args`` are the parsed arguments;
     returns the exit status.
@@ -394,7 +412,7 @@ def cmd_design(args):
     return design_cli.run(args)
 
 
-def cmd_modes(args):
+def cmd_modes(args: argparse.Namespace) -> int:
     """``rinscov modes``: the static error modes of a target
     (:func:`rinscov.cli.modes.modes_report`); ``args`` are the parsed
     arguments; returns the exit status.
@@ -404,7 +422,7 @@ def cmd_modes(args):
     return EXIT_OK
 
 
-def build_parser():
+def build_parser() -> argparse.ArgumentParser:
     """The ``argparse`` parser of the ``rinscov`` command, one sub-command per
     ``cmd_*`` function (each sub-parser sets ``func``).
     """
@@ -514,11 +532,11 @@ class Terminated(BaseException):
     and worker processes ended on the way out (like Ctrl-C)."""
 
 
-def _on_sigterm(signum, frame):
+def _on_sigterm(signum: int, frame: FrameType | None) -> NoReturn:
     raise Terminated()
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``rinscov`` command line on ``argv`` (None: ``sys.argv[1:]``).
 
     Returns the exit status: 0 success, 1 a failed check, 2 bad input (a
@@ -546,6 +564,6 @@ def main(argv=None):
             signal.signal(signal.SIGTERM, previous)
 
 
-def _one_line(text):
+def _one_line(text: str) -> str:
     """Messages are one line on stderr (a TOML decoder's may hold newlines)."""
     return " ".join(text.split())

@@ -3,39 +3,48 @@ for a scheme, schedule or scenario file, the response at its cycle
 harmonics.  File loading and text live here, so that
 :mod:`rinscov.linear.modes` stays numeric."""
 import math
+from collections.abc import Callable
+from typing import cast
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from ..checks import FloatArray
 from ..fusion import Selector
 from ..io import kind_name, load
 from ..linear.modes import ModesError, harmonic_response, modes_table
 from ..scenario import Scenario
+from ..schemes import JointSchedule, Scheme
 from ..timeline import Timeline
 
 
-def _target(path, obj):
+def _target(path: str, obj: object) -> tuple[str, tuple[Timeline, ...], Callable[[ArrayLike], FloatArray] | None,
+                                             float, FloatArray | tuple[()]]:
     """(label, timelines, weights, period, breaks) of a loaded scheme, schedule or scenario file."""
     kind = kind_name(obj)
     if kind == "scenario":
+        obj = cast(Scenario, obj)       # what kind_name found (likewise below)
         if getattr(obj, "schedule", None) is not None:
-            sel = obj.selector
-            return (f"schedule {obj.schedule.name!r}, policy {sel.policy_name!r}", sel.timelines, sel.weights,
-                    sel.period, sel.boundaries(0.0, sel.period))
+            sel = cast(Selector, obj.selector)      # a joint scenario has a schedule and its selector
+            return (f"schedule {cast(JointSchedule, obj.schedule).name!r}, policy {sel.policy_name!r}", sel.timelines,
+                    sel.weights, sel.period, sel.boundaries(0.0, sel.period))
         if getattr(obj, "scheme", None) is not None:
-            tl = Timeline(obj.scheme)
-            return f"scheme {obj.scheme.name!r}", (tl,), None, tl.period, ()
+            tl = Timeline(cast(Scheme, obj.scheme))
+            return f"scheme {cast(Scheme, obj.scheme).name!r}", (tl,), None, tl.period, ()
         raise ModesError(f"{path}: a strapdown scenario has no rotation harmonics")
     if kind == "schedule":
+        obj = cast(JointSchedule, obj)
         sel = Selector(obj, "paper" if any(t.name == "paper" for t in obj.tables) else "hold")
         return (f"schedule {obj.name!r}, policy {sel.policy_name!r}", sel.timelines, sel.weights, sel.period,
                 sel.boundaries(0.0, sel.period))
     if kind == "scheme":
+        obj = cast(Scheme, obj)
         tl = Timeline(obj)
         return f"scheme {obj.name!r}", (tl,), None, tl.period, ()
     raise ModesError(f"{path}: 'modes' takes a scheme, schedule or scenario file, not [{kind}]")
 
 
-def _scenario_place(sc):
+def _scenario_place(sc: object) -> tuple[float, float, FloatArray, float] | None:
     """(latitude rad, height m, C_nb, heading deg) of a loaded scenario, or None."""
     if not isinstance(sc, Scenario):
         return None
@@ -43,7 +52,7 @@ def _scenario_place(sc):
     return float(sc.latitude), float(sc.height), C_nb, math.degrees(sc.vehicle.heading)
 
 
-def modes_report(target, lat_deg=45.0):
+def modes_report(target: str | None, lat_deg: float = 45.0) -> str:
     """Text of ``rinscov modes [FILE] --lat``: the modes table and, for a
     scheme, schedule or scenario file, the harmonic response of its cycle.
     A scenario file gives its own latitude, height and heading (``lat_deg``
