@@ -12,7 +12,9 @@ import html
 import io
 import json
 import os
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import jinja2
 
@@ -24,11 +26,11 @@ class Table:
     """A table: ``columns`` (list of str) and ``rows`` (list of lists)."""
     key: str
     title: str
-    columns: list
-    rows: list
+    columns: Sequence[str]
+    rows: Sequence[Sequence[object]]
     note: str = ""
 
-    def fmt(self, v):
+    def fmt(self, v: object) -> str:
         if isinstance(v, float):
             if v == 0.0:
                 return "0"
@@ -53,10 +55,10 @@ class Pre:
 @dataclass
 class Section:
     title: str
-    blocks: list = field(default_factory=list)
+    blocks: Sequence[str | Table | Figure | Pre] = field(default_factory=list)
 
 
-def to_markdown(title, sections, meta=""):
+def to_markdown(title: str, sections: Iterable[Section], meta: str = "") -> str:
     """Markdown of a report: ``# title``, the optional ``meta`` line, then one
     ``##`` heading per :class:`Section` of ``sections`` with its tables,
     figures, preformatted blocks and paragraphs in order.
@@ -105,9 +107,9 @@ nav a{margin-right:1em}
 """)
 
 
-def to_html(title, sections, directory, meta=""):
+def to_html(title: str, sections: Sequence[Section], directory: str, meta: str = "") -> str:
     """Self-contained HTML: figures are embedded as data URIs."""
-    def render(b):
+    def render(b: str | Table | Figure | Pre) -> str:
         if isinstance(b, Table):
             h = [f'<table id="{html.escape(b.key)}"><caption>{html.escape(b.title)}</caption><tr>']
             h += [f"<th>{html.escape(c)}</th>" for c in b.columns]
@@ -129,7 +131,7 @@ def to_html(title, sections, directory, meta=""):
     return _HTML.render(title=title, sections=sections, meta=meta, render=render)
 
 
-def table_csv(t):
+def table_csv(t: Table) -> str:
     """CSV text of :class:`Table` ``t``: a header row of its columns, then its
     rows (values unformatted).
     """
@@ -140,7 +142,7 @@ def table_csv(t):
     return buf.getvalue()
 
 
-def write_report(directory, title, sections, meta=""):
+def write_report(directory: str, title: str, sections: Sequence[Section], meta: str = "") -> dict[str, Any]:
     """Write index.html, report.md and tables/<key>.csv|json into ``directory``.
 
     Returns

@@ -1,25 +1,39 @@
 """Figures of the reports.  Each function takes results, accepts ``ax=`` and
 returns the figure; nothing here computes navigation numbers."""
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any, cast
+
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from numpy.typing import ArrayLike, NDArray  # noqa: E402
 
 from ..frames import AXES  # noqa: E402
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+    from ..fusion import Selector
+    from ..timeline import Timeline
 
 COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown")
 
 
-def _axes(ax, nrows=1, figsize=(8, 3)):
+def _axes(ax: "Axes | Sequence[Axes] | None", nrows: int = 1,
+          figsize: tuple[float, float] = (8, 3)) -> tuple["Figure", NDArray[Any]]:
     if ax is not None:
-        axs = np.atleast_1d(ax)
+        axs: NDArray[Any] = np.atleast_1d(cast(Any, ax))     # numpy's hints take no Axes: an object array
         return axs[0].figure, axs
     fig, axs = plt.subplots(nrows, 1, figsize=figsize, sharex=True, squeeze=False)
     return fig, axs[:, 0]
 
 
-def timeline_figure(timelines, n_cycles=1.0, selector=None, names=None, axis="z", ax=None, title=None):
+def timeline_figure(timelines: Sequence["Timeline"], n_cycles: float = 1.0, selector: "Selector | None" = None,
+                    names: Sequence[str] | None = None, axis: str = "z", ax: "Sequence[Axes] | None" = None,
+                    title: str | None = None) -> "Figure":
     """Mount angle and rate against time for one or more IMUs (paper Figs.
     1, 2, 5, 6); with a selector, the stretches the fusion uses are shaded in
     the colour of the IMU that provides the data.
@@ -50,9 +64,9 @@ def timeline_figure(timelines, n_cycles=1.0, selector=None, names=None, axis="z"
                 lo, hi = a + m * T, min(b + m * T, n_cycles * T)
                 if lo >= n_cycles * T:
                     continue
-                for k in np.flatnonzero(w > 0):
+                for j in np.flatnonzero(w > 0):
                     for axx in (a1, a2):
-                        axx.axvspan(lo, hi, color=COLORS[k % len(COLORS)], alpha=0.15 * w[k], lw=0)
+                        axx.axvspan(lo, hi, color=COLORS[j % len(COLORS)], alpha=0.15 * w[j], lw=0)
         a1.text(0.01, 0.04, f"shaded: data used by policy '{selector.policy_name}'",
                 transform=a1.transAxes, fontsize=8)
     a1.set_ylabel("mount angle (deg)")
@@ -67,7 +81,9 @@ def timeline_figure(timelines, n_cycles=1.0, selector=None, names=None, axis="z"
     return fig
 
 
-def series_figure(t, curves, ylabel, title=None, ax=None, t_unit=3600.0, xlabel="time (h)", styles=None):
+def series_figure(t: ArrayLike, curves: Mapping[str, ArrayLike | tuple[ArrayLike, ArrayLike]], ylabel: str,
+                  title: str | None = None, ax: "Axes | None" = None, t_unit: float = 3600.0,
+                  xlabel: str = "time (h)", styles: Mapping[str, Mapping[str, Any]] | None = None) -> "Figure":
     """Line plot of named curves ``{label: y}`` or ``{label: (t_own, y)}``
     against ``t`` (s).
 
@@ -77,7 +93,7 @@ def series_figure(t, curves, ylabel, title=None, ax=None, t_unit=3600.0, xlabel=
     fig, (a,) = _axes(ax, 1, figsize=(8.5, 3.3))
     styles = styles or {}
     for i, (label, y) in enumerate(curves.items()):
-        kw = dict(lw=1.1, color=COLORS[i % len(COLORS)])
+        kw: dict[str, Any] = dict(lw=1.1, color=COLORS[i % len(COLORS)])
         kw.update(styles.get(label, {}))
         tt, yy = y if isinstance(y, tuple) else (t, y)
         a.plot(np.asarray(tt) / t_unit, yy, label=label, **kw)
@@ -91,7 +107,7 @@ def series_figure(t, curves, ylabel, title=None, ax=None, t_unit=3600.0, xlabel=
     return fig
 
 
-def save_png(fig, path):
+def save_png(fig: "Figure", path: str) -> str:
     """Write ``fig`` as PNG to ``path`` atomically; closes the figure."""
     import io
 

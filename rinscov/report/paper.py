@@ -35,13 +35,25 @@ import os
 import platform
 import sys
 import time
+from collections.abc import Callable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .. import __version__, earth
+from ..checks import FloatArray
 from ..errors import RinscovError
 from ..io import builtin, load
 from .document import Figure, Pre, Section, Table, write_atomic, write_report
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure as MplFigure
+
+    from ..imu import ImuErrors
+    from ..linear.budget import BudgetResult
+    from ..scenario import Scenario
+    from ..schemes import JointSchedule, Scheme
 
 PACKAGE = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 MODELS = str(builtin.models_dir())
@@ -57,27 +69,27 @@ LABELS = {k: label for k, (_, label, _) in builtin.PAPER_SCENARIOS.items()}
 class _Stages:
     """Progress over the report's stages (tqdm on stderr)."""
 
-    def __init__(self, names, enabled):
+    def __init__(self, names: Sequence[str], enabled: bool) -> None:
         self.bar = None
         if enabled:
             from tqdm import tqdm
             self.bar = tqdm(total=len(names), desc="report", unit="stage", file=sys.stderr, leave=False)
 
-    def step(self, name):
+    def step(self, name: str) -> None:
         if self.bar is not None:
             self.bar.set_postfix_str(name)
             self.bar.update(1)
 
-    def close(self):
+    def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
 
 
-def _scenario_path(key):
+def _scenario_path(key: str) -> str:
     return os.path.join(MODELS, "scenarios", SCENARIOS[key])
 
 
-def cache_key(extra=()):
+def cache_key(extra: object = ()) -> str:
     """sha256 of the package source, every built-in model file and ``extra``."""
     h = hashlib.sha256()
     for dirpath, _, files in sorted(os.walk(PACKAGE)):   # the built-in models are inside the package
@@ -101,13 +113,13 @@ RESULT_KEYS = frozenset(("version", "created", "stage_seconds", "equations", "qu
                          "monte_carlo", "beyond", "settings", "compute_seconds"))
 
 
-def _cache_types():
+def _cache_types() -> dict[str, type[Any]]:
     """The classes, besides plain data and numpy arrays, that a cache holds."""
     from ..linear.budget import BudgetResult
     return {"BudgetResult": BudgetResult}
 
 
-def _encode(obj, arrays, types):
+def _encode(obj: Any, arrays: dict[str, NDArray[Any]], types: Mapping[str, type[Any]]) -> object:
     """A JSON tree of ``obj``; its arrays and numpy scalars go into ``arrays``."""
     t = type(obj)
     if obj is None or t in (bool, int, str):
@@ -135,7 +147,7 @@ def _encode(obj, arrays, types):
     raise TypeError(f"cannot cache a {t.__module__}.{t.__qualname__}")
 
 
-def _decode(node, arrays, types):
+def _decode(node: Any, arrays: Mapping[str, NDArray[Any]], types: Mapping[str, type[Any]]) -> object:
     """Inverse of :func:`_encode`; raises on anything it did not write."""
     t = type(node)
     if node is None or t in (bool, int, float, str):
@@ -167,17 +179,17 @@ def _decode(node, arrays, types):
     raise ValueError(f"unknown node {tag!r} in the cache")
 
 
-def cache_files(cache_dir, key):
+def cache_files(cache_dir: str, key: str) -> tuple[str, str]:
     """``(json, npz)`` paths of the cache of ``key`` in ``cache_dir``."""
     base = os.path.join(cache_dir, f"results-{key}")
     return base + ".json", base + ".npz"
 
 
-def save_cache(cache_dir, key, res):
+def save_cache(cache_dir: str, key: str, res: dict[str, Any]) -> tuple[str, str]:
     """Write the results ``res`` under ``key`` (arrays first, then the JSON
     that names their hash); removes the cache files of other keys and of
     older formats.  Returns the two paths."""
-    arrays = {}
+    arrays: dict[str, NDArray[Any]] = {}
     tree = _encode(res, arrays, _cache_types())
     buf = io.BytesIO()
     np.savez(buf, allow_pickle=False, **arrays)
@@ -198,7 +210,7 @@ def save_cache(cache_dir, key, res):
     return js, npz
 
 
-def load_cache(cache_dir, key):
+def load_cache(cache_dir: str, key: str) -> dict[str, Any] | None:
     """The results cached under ``key``, or None when there is no usable
     cache (missing, truncated, unreadable, another format version, another
     key, a hash that does not match).  Never raises, never unpickles."""
@@ -221,11 +233,11 @@ def load_cache(cache_dir, key):
     return res if type(res) is dict and RESULT_KEYS <= res.keys() else None
 
 
-def _sha256(data):
+def _sha256(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
-def _sha256_file(path):
+def _sha256_file(path: str) -> str:
     h = hashlib.sha256()
     with open(path, "rb") as fh:
         for block in iter(lambda: fh.read(1 << 20), b""):
@@ -233,11 +245,11 @@ def _sha256_file(path):
     return h.hexdigest()
 
 
-def _relative(directory, path):
+def _relative(directory: str, path: str) -> str:
     return os.path.relpath(path, directory).replace(os.sep, "/")
 
 
-def read_manifest(path):
+def read_manifest(path: str) -> dict[str, Any] | None:
     """The manifest at ``path`` as a dict, or None when it is missing,
     unreadable or of another format version."""
     try:
@@ -251,7 +263,7 @@ def read_manifest(path):
     return man
 
 
-def damaged_files(directory, man):
+def damaged_files(directory: str, man: Mapping[str, Any]) -> list[str]:
     """Files the manifest ``man`` lists under ``directory`` that are missing
     or whose sha256 is not the recorded one (relative paths, sorted)."""
     bad = []
@@ -270,7 +282,7 @@ def damaged_files(directory, man):
 
 
 # ----------------------------------------------------------------- compute
-def _modulation_tables():
+def _modulation_tables() -> tuple[list[list[str]], list[list[object]]]:
     """Symbolic paper equations and the closed-form vs quadrature summary."""
     from .. import modulation as md
     from .. import symbolic
@@ -278,14 +290,15 @@ def _modulation_tables():
     eqs = []
     cont, six, joint = (load(os.path.join(MODELS, "schemes", f + ".toml"))
                         for f in ("continuous", "six_position", "joint_six_position"))
-    for number, desc, computed, printed in symbolic.paper_equations(cont, six, joint):
+    for number, desc, computed, printed in symbolic.paper_equations(cast("Scheme", cont), cast("Scheme", six),
+                                                                    cast("JointSchedule", joint)):
         diff = symbolic.sp.simplify(computed - printed)
         eqs.append([f"({number})", desc, str(list(computed)), str(list(printed)),
                     "equal" if diff == symbolic.sp.zeros(*diff.shape) else f"differs: {diff}"])
     lat = 45.0 * earth.DEG
     agree = []
     for f in ("four_position", "six_position", "continuous", "eight_position", "dual_axis_16"):
-        scheme = load(os.path.join(MODELS, "schemes", f + ".toml"))
+        scheme = cast("Scheme", load(os.path.join(MODELS, "schemes", f + ".toml")))
         tl = Timeline(scheme)
         for mode in md.MODES:
             closed = md.term_integrals(tl, lat=lat, mode=mode)
@@ -301,13 +314,13 @@ def _modulation_tables():
     return eqs, agree
 
 
-def _numeric_checks():
+def _numeric_checks() -> list[list[object]]:
     """Numbers behind eqs. 16-22 and the 98.197 s dwell, closed form."""
     from .. import modulation as md
     from ..fusion import Selector
-    six = load(os.path.join(MODELS, "schemes", "six_position.toml"))
-    four = load(os.path.join(MODELS, "schemes", "four_position.toml"))
-    joint = load(os.path.join(MODELS, "schemes", "joint_six_position.toml"))
+    six = cast("Scheme", load(os.path.join(MODELS, "schemes", "six_position.toml")))      # built-in files
+    four = cast("Scheme", load(os.path.join(MODELS, "schemes", "four_position.toml")))
+    joint = cast("JointSchedule", load(os.path.join(MODELS, "schemes", "joint_six_position.toml")))
     w = 3.0 * earth.DEG
     Ts = 60.0
     rows = []
@@ -331,7 +344,7 @@ def _numeric_checks():
     return rows
 
 
-def _linear_runs(scenarios, progress):
+def _linear_runs(scenarios: Mapping[str, "Scenario"], progress: Callable[[str], object]) -> dict[str, dict[str, Any]]:
     """Deterministic and 1-sigma navigation errors over 72 h and over the
     first 30 min (1 s grid) of every paper scenario.
 
@@ -349,30 +362,30 @@ def _linear_runs(scenarios, progress):
         t_short = np.arange(0.0, 1800.0 + 1e-9, 1.0)
         long = propagate_scenario(sc, times=t_long, covariance=True)
         short = propagate_scenario(sc, times=t_short, covariance=False)
-        out[key] = {"t": long.time, "y": long.y, "y_sd": np.sqrt(np.maximum(long.y_var, 0.0)),
+        out[key] = {"t": long.time, "y": long.y, "y_sd": np.sqrt(np.maximum(cast(FloatArray, long.y_var), 0.0)),
                     "ts": short.time, "ys": short.y, "method": long.method}
         progress(key)
     return out
 
 
-def _budgets(scenarios):
+def _budgets(scenarios: Mapping[str, "Scenario"]) -> dict[str, "BudgetResult"]:
     from ..linear.budget import budget_scenario
     return {k: budget_scenario(scenarios[k]) for k in ("4pos_imu1", "6pos_imu1", "joint_paper")}
 
 
-def _reproduction(scenarios):
+def _reproduction(scenarios: Mapping[str, "Scenario"]) -> list[dict[str, str | float]]:
     from ..linear.budget import reproduction_table
     return reproduction_table({LABELS[k]: scenarios[k] for k, (sec, _, _) in builtin.PAPER_SCENARIOS.items()
                                if sec == "4.1"})
 
 
-def _variant(sc, what):
+def _variant(sc: "Scenario", what: str) -> "Scenario":
     """A scenario with one unstated assumption changed."""
     from dataclasses import replace
 
     from ..linear.budget import with_asymmetry_convention
 
-    def imus(fn):
+    def imus(fn: Callable[["ImuErrors"], "ImuErrors"]) -> "Scenario":
         return replace(sc, imus=tuple(fn(i) for i in sc.imus))
     if what == "base":
         return sc
@@ -398,28 +411,30 @@ SENSITIVITY = ("base", "full-difference", "z-gyro bias negative", "asymmetry neg
                "accelerometer noise x10", "latitude 10", "latitude 18")
 
 
-def _sensitivity(scenarios):
+def _sensitivity(scenarios: Mapping[str, "Scenario"]) -> list[list[object]]:
     """72 h horizontal error (deterministic, 1-sigma) of the single 6-position
     IMU 1 and the joint scheme under each changed assumption."""
     from ..linear.propagate import propagate_scenario
     rows = []
     for what in SENSITIVITY:
-        row = [what]
+        row: list[object] = [what]
         for key in ("6pos_imu1", "joint_paper"):
             sc = _variant(scenarios[key], what)
             r = propagate_scenario(sc, times=np.array([0.0, sc.duration]), covariance=True)
-            row += [float(r.horizontal[-1] / earth.NMI), float(r.horizontal_sigma[-1] / earth.NMI)]
-        row.append(row[1] / row[3])
+            row += [float(r.horizontal[-1] / earth.NMI),
+                    float(cast(FloatArray, r.horizontal_sigma)[-1] / earth.NMI)]      # covariance=True
+        row.append(cast(float, row[1]) / cast(float, row[3]))       # the two deterministic errors
         rows.append(row)
     return rows
 
 
-def compute(progress=None):
+def compute(progress: Callable[[str], object] | None = None) -> dict[str, Any]:
     """Every number of the paper report (a dict of plain data)."""
     stage = progress or (lambda name: None)
-    scenarios = {k: load(_scenario_path(k)) for k in SCENARIOS}
-    res = {"version": __version__, "created": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())}
+    scenarios = {k: cast("Scenario", load(_scenario_path(k))) for k in SCENARIOS}     # scenario files
+    res: dict[str, Any] = {"version": __version__, "created": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())}
     t0 = time.perf_counter()
+    timing: dict[str, float]
     timing = res["stage_seconds"] = {}      # cumulative seconds at the end of each stage
     res["equations"], res["quadrature"] = _modulation_tables()
     res["numeric_checks"] = _numeric_checks()
@@ -448,7 +463,7 @@ def compute(progress=None):
     return res
 
 
-def _truth_runs(scenarios):
+def _truth_runs(scenarios: Mapping[str, "Scenario"]) -> dict[str, dict[str, Any]] | None:
     """Nonlinear truth runs of the key scenarios, deterministic errors only
     (noise off), so that they compare with the deterministic linear curves."""
     try:
@@ -465,7 +480,8 @@ def _truth_runs(scenarios):
     return out
 
 
-def _linear_at_truth(scenarios, truth):
+def _linear_at_truth(scenarios: Mapping[str, "Scenario"],
+                     truth: Mapping[str, Mapping[str, Any]] | None) -> dict[str, FloatArray] | None:
     """Deterministic linear errors at the truth runs' output times (1 s steps:
     on an output grid that is not a multiple of the cycle, stepping beats the
     fast path)."""
@@ -484,7 +500,7 @@ def _linear_at_truth(scenarios, truth):
 MC_RUNS, MC_HOURS, MC_RATE_HZ, MC_SEED = 60, 24.0, 10.0, 2026
 
 
-def _monte_carlo(scenarios):
+def _monte_carlo(scenarios: Mapping[str, "Scenario"]) -> list[list[object]]:
     """Monte Carlo of the truth simulator (errors drawn with the stated values
     as sigmas, plus the noises) against the linear covariance at 24 h."""
     from ..linear.propagate import propagate_scenario
@@ -498,10 +514,10 @@ def _monte_carlo(scenarios):
                                    duration=MC_HOURS * HOUR, output_interval=600.0)
         mc = monte_carlo(cfg, MC_RUNS, workers=2, seed=MC_SEED)
         lin = propagate_scenario(sc, times=np.array([0.0, cfg.duration]), covariance=True)
-        P = lin.y_var[-1]
+        P = cast(FloatArray, lin.y_var)[-1]         # covariance=True (likewise P)
         from ..linear.errormodel import ErrorModel
         H = ErrorModel(sc).output_map(0.0)
-        Pen = (H @ lin.P[-1] @ H.T)[:2, :2]
+        Pen = (H @ cast(FloatArray, lin.P)[-1] @ H.T)[:2, :2]
         x = mc.errors[:, -1, :2]
         S = np.cov(x.T, bias=False)
         res = nees(x, Pen)
@@ -510,7 +526,7 @@ def _monte_carlo(scenarios):
     return rows
 
 
-def _beyond(scenarios):
+def _beyond(scenarios: Mapping[str, "Scenario"]) -> dict[str, object]:
     """Design, fusion optimisation, output-level fusion, modes and aiding."""
     from dataclasses import replace
 
@@ -519,9 +535,9 @@ def _beyond(scenarios):
     from ..linear.propagate import propagate_scenario
     from ..simulation import truth_of_scenario
     sc = scenarios["joint_paper"]
-    four = load(os.path.join(MODELS, "schemes", "four_position.toml"))
-    out = {"dwell": design.design_dwells(four, free=["Ts2"]).to_text()}
-    fd = design.design_fusion(sc.schedule, objective="noise", imus=sc.imus)
+    four = cast("Scheme", load(os.path.join(MODELS, "schemes", "four_position.toml")))
+    out: dict[str, object] = {"dwell": design.design_dwells(four, free=["Ts2"]).to_text()}
+    fd = design.design_fusion(cast("JointSchedule", sc.schedule), objective="noise", imus=sc.imus)   # joint
     out["fusion"] = fd.to_text()
     rows = []
     for label, pol in (("paper", "paper"), ("hold", "hold"), ("latest", "latest"), ("optimal (noise)", fd.policy)):
@@ -529,15 +545,16 @@ def _beyond(scenarios):
         lin = propagate_scenario(s, times=np.array([0.0, s.duration]), covariance=True)
         tr = truth_of_scenario(s, sample_rate=10.0, noise=False, seed=0)
         rows.append([label, float(lin.horizontal[-1] / earth.NMI), float(np.hypot(*tr["y"][-1, :2]) / earth.NMI),
-                     float(lin.horizontal_sigma[-1] / earth.NMI)])
+                     float(cast(FloatArray, lin.horizontal_sigma)[-1] / earth.NMI)])     # covariance=True
     out["policies"] = rows
-    out["output_fusion"] = outputfusion.output_fusion(sc.schedule, sc.imus, latitude=sc.latitude).to_text()
+    out["output_fusion"] = outputfusion.output_fusion(cast("JointSchedule", sc.schedule), sc.imus,
+                                                      latitude=sc.latitude).to_text()
     out["modes"] = modes.modes_table(sc.latitude)
     out["fixes"] = kalman.fix_interval_table(sc).to_text()
     return out
 
 
-def _settings_of(sc):
+def _settings_of(sc: "Scenario") -> dict[str, object]:
     return {"name": sc.name, "kind": sc.kind, "latitude_deg": math.degrees(sc.latitude),
             "longitude_deg": math.degrees(sc.longitude), "duration_h": sc.duration / HOUR,
             "step_s": sc.step, "vertical": sc.vertical.mode, "imus": [i.name for i in sc.imus],
@@ -546,20 +563,20 @@ def _settings_of(sc):
 
 
 # ------------------------------------------------------------------ render
-def _figures(res, directory):
+def _figures(res: Mapping[str, Any], directory: str) -> dict[str, Figure]:
     """Render every figure; returns {name: Figure}."""
     from ..fusion import Selector
     from ..timeline import Timeline
     from .figures import save_png, series_figure, timeline_figure
     figs = {}
 
-    def add(name, fig, caption):
+    def add(name: str, fig: "MplFigure", caption: str) -> None:
         save_png(fig, os.path.join(directory, name + ".png"))
         figs[name] = Figure(name + ".png", caption)
 
-    four = load(os.path.join(MODELS, "schemes", "four_position.toml"))
-    six = load(os.path.join(MODELS, "schemes", "six_position.toml"))
-    joint = load(os.path.join(MODELS, "schemes", "joint_six_position.toml"))
+    four = cast("Scheme", load(os.path.join(MODELS, "schemes", "four_position.toml")))      # built-in files
+    six = cast("Scheme", load(os.path.join(MODELS, "schemes", "six_position.toml")))
+    joint = cast("JointSchedule", load(os.path.join(MODELS, "schemes", "joint_six_position.toml")))
     add("fig1_four_position", timeline_figure([Timeline(four)], title="Classic 4-position scheme (paper Fig. 1)"),
         "Paper Fig. 1: the classic 4-position scheme, Ts1 = 60 s, Ts2 = 98.197 s derived by rinscov.")
     add("fig2_six_position", timeline_figure([Timeline(six)], title="Improved 6-position scheme (paper Fig. 2)"),
@@ -573,13 +590,14 @@ def _figures(res, directory):
     lin = res["linear"]
     truth = res.get("truth") or {}
     keys = ("4pos_imu1", "6pos_imu1", "joint_paper")
-    styles = {}
+    styles: dict[str, dict[str, Any]] = {}
     from .figures import COLORS
     for i, k in enumerate(keys):
         styles[LABELS[k]] = {"color": COLORS[i]}
         styles[LABELS[k] + " (truth)"] = {"color": COLORS[i], "ls": "--", "lw": 0.9}
 
-    def curves(idx, scale, short=False, horizontal=False):
+    def curves(idx: int, scale: float, short: bool = False,
+               horizontal: bool = False) -> tuple[FloatArray, dict[str, tuple[FloatArray, FloatArray]]]:
         out = {}
         for k in keys:
             L = lin[k]
@@ -593,7 +611,8 @@ def _figures(res, directory):
                 out[LABELS[k] + " (truth)"] = (tt[m], vals)
         return t, out
 
-    def plot(name, idx, scale, ylabel, caption, short=False, horizontal=False):
+    def plot(name: str, idx: int, scale: float, ylabel: str, caption: str, short: bool = False,
+             horizontal: bool = False) -> None:
         t, cv = curves(idx, scale, short, horizontal)
         import matplotlib.pyplot as plt
         fig, ax = plt.subplots(figsize=(8.5, 3.3))
@@ -629,8 +648,8 @@ def _figures(res, directory):
     # paper Figs. 3-4: section 2.2, 4- vs 6-position, linear (solid) and truth (dashed)
     t = lin["4pos_2.2"]["t"]
     sec22 = ("4pos_2.2", "6pos_2.2")
-    st = {}
-    sec_curves = {}
+    st: dict[str, dict[str, Any]] = {}
+    sec_curves: dict[str, tuple[FloatArray, FloatArray]] = {}
     for i, k in enumerate(sec22):
         L, T = lin[k], truth.get(k)
         sec_curves[LABELS[k]] = (L["t"], np.hypot(L["y"][:, 0], L["y"][:, 1]) / earth.NMI)
@@ -665,7 +684,7 @@ def _figures(res, directory):
     return figs
 
 
-def _tables(res):
+def _tables(res: Mapping[str, Any]) -> dict[str, Table]:
     T = {}
     T["equations"] = Table("equations", "Paper eqs. 12-22 recomputed symbolically from the scheme files",
                            ["eq.", "case", "rinscov (sympy)", "paper (printed)", "check"], res["equations"])
@@ -716,7 +735,7 @@ def _tables(res):
     return T
 
 
-def _repro_rows(rows):
+def _repro_rows(rows: Sequence[Mapping[str, Any]]) -> list[list[str]]:
     out = []
     for lab in dict.fromkeys(r["scenario"] for r in rows):
         for conv in dict.fromkeys(r["convention"] for r in rows):
@@ -726,7 +745,7 @@ def _repro_rows(rows):
     return out
 
 
-def _budget_table(key, b):
+def _budget_table(key: str, b: "BudgetResult") -> Table:
     i72 = int(np.argmin(np.abs(b.times - 72 * HOUR)))
     rows = []
     names, dets, vars_ = b.grouped("kind")
@@ -750,7 +769,7 @@ AGREEMENT_RTOL = 0.01            # issue: 1 % of the error ...
 AGREEMENT_ATOL = {"m": 10.0, "arcsec": 0.05}    # ... or 10 m / 0.05 arcsec, whichever is larger
 
 
-def _agreement_rows(res):
+def _agreement_rows(res: Mapping[str, Any]) -> list[list[object]]:
     """Over the whole run: largest |truth|, largest |truth - linear|, the
     tolerance max(1 % of the largest error, absolute floor), and the verdict."""
     rows = []
@@ -771,7 +790,7 @@ def _agreement_rows(res):
     return rows
 
 
-def _headline(res):
+def _headline(res: Mapping[str, Any]) -> Table:
     """72 h errors of the paper scenarios as their files state them."""
     out = []
     for key, paper in (("4pos_imu1", 2.3), ("6pos_imu1", 2.3), ("6pos_imu2", 2.3), ("joint_paper", 0.7),
@@ -788,7 +807,8 @@ def _headline(res):
                       "plus the white noises.")
 
 
-def render(res, directory, title="rinscov: joint rotation modulation of two RINS (Zha et al.)"):
+def render(res: Mapping[str, Any], directory: str,
+           title: str = "rinscov: joint rotation modulation of two RINS (Zha et al.)") -> dict[str, Any]:
     """Write the paper report from the computed results ``res`` into
     ``directory`` (figures, tables and the section texts) under ``title``;
     returns what :func:`rinscov.report.document.write_report` returns, its
@@ -856,7 +876,7 @@ def render(res, directory, title="rinscov: joint rotation modulation of two RINS
     return out
 
 
-def build(target="paper", out_dir=None, use_cache=True, progress=True):
+def build(target: str = "paper", out_dir: str | None = None, use_cache: bool = True, progress: bool = True) -> str:
     """Build a report; returns the path of its index.html.
 
     With ``use_cache``, an unchanged key and every file of the manifest
@@ -897,6 +917,7 @@ def build(target="paper", out_dir=None, use_cache=True, progress=True):
         stages.step("figures")
     finally:
         stages.close()
+    out = cast(dict[str, Any], out)     # rendered, from the cache or from new results
     cached = cache_files(cache_dir, key)
     write_atomic(manifest, json.dumps({
         "format": MANIFEST_FORMAT, "version": MANIFEST_VERSION, "key": key, "created": res["created"],
