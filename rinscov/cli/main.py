@@ -33,12 +33,12 @@ class _Parser(argparse.ArgumentParser):
 
 
 @overload
-def _number(text: str, option: str, lo: float = ..., hi: float = ..., integer: Literal[False] = ...,
+def _number(text: str, lo: float = ..., hi: float = ..., integer: Literal[False] = ...,
             unit: str = ...) -> float: ...
 @overload
-def _number(text: str, option: str, lo: float = ..., hi: float = ..., *, integer: Literal[True],
+def _number(text: str, lo: float = ..., hi: float = ..., *, integer: Literal[True],
             unit: str = ...) -> int: ...
-def _number(text: str, option: str, lo: float = -math.inf, hi: float = math.inf, integer: bool = False,
+def _number(text: str, lo: float = -math.inf, hi: float = math.inf, integer: bool = False,
             unit: str = "") -> float:
     """A finite number within ``[lo, hi]`` from an option's text."""
     try:
@@ -53,26 +53,26 @@ def _number(text: str, option: str, lo: float = -math.inf, hi: float = math.inf,
 
 
 def _latitude(text: str) -> float:
-    return _number(text, "--lat", -90.0, 90.0, unit="deg")
+    return _number(text, -90.0, 90.0, unit="deg")
 
 
 def _positive_int(text: str) -> int:
-    return _number(text, "", 1, math.inf, integer=True)
+    return _number(text, 1, math.inf, integer=True)
 
 
 def _rate(text: str) -> float:
-    v = _number(text, "--rate", 0.0, math.inf, unit="Hz")
+    v = _number(text, 0.0, math.inf, unit="Hz")
     if not v > 0:
         raise argparse.ArgumentTypeError(f"the sample rate must be positive, got {text} Hz")
     return v
 
 
 def _seed(text: str) -> int:
-    return _number(text, "--seed", 0, 2**63 - 1, integer=True)
+    return _number(text, 0, 2**63 - 1, integer=True)
 
 
 def _positive_seconds(text: str) -> float:
-    v = _number(text, "", 0.0, math.inf, unit="s")
+    v = _number(text, 0.0, math.inf, unit="s")
     if not v > 0:
         raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text}")
     return v
