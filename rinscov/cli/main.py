@@ -60,22 +60,20 @@ def _positive_int(text: str) -> int:
     return _number(text, 1, math.inf, integer=True)
 
 
-def _rate(text: str) -> float:
-    v = _number(text, 0.0, math.inf, unit="Hz")
-    if not v > 0:
-        raise argparse.ArgumentTypeError(f"the sample rate must be positive, got {text} Hz")
-    return v
+def _positive(unit: str) -> Callable[[str], float]:
+    """An option type: a positive finite number of ``unit``."""
+    def parse(text: str) -> float:
+        v = _number(text, 0.0, math.inf, unit=unit)
+        if not v > 0:
+            raise argparse.ArgumentTypeError(f"expected a positive number of {unit}, got {text} {unit}")
+        return v
+    return parse
 
 
 def _seed(text: str) -> int:
     return _number(text, 0, 2**63 - 1, integer=True)
 
 
-def _positive_seconds(text: str) -> float:
-    v = _number(text, 0.0, math.inf, unit="s")
-    if not v > 0:
-        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text}")
-    return v
 
 
 def _scheduler(text: str) -> str:
@@ -485,7 +483,7 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--workers", type=_positive_int, metavar="K", help="local worker processes (with --monte-carlo)")
     g.add_argument("--scheduler", type=_scheduler, metavar="ADDRESS",
                    help="Dask scheduler address, e.g. tcp://host:8786 (with --monte-carlo)")
-    s.add_argument("--rate", type=_rate, help="IMU sample rate, Hz (default 100)")
+    s.add_argument("--rate", type=_positive("Hz"), help="IMU sample rate, Hz (default 100)")
     s.add_argument("--duration", help="override the duration, e.g. 24h")
     s.add_argument("--seed", type=_seed, default=0, help="root seed of the noise and the draws (integer >= 0)")
     s.add_argument("--output", metavar="FILE", help="result file (.nc or .mat)")
@@ -515,7 +513,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("what", choices=["dwell", "fusion"])
     s.add_argument("file", help="scheme (dwell), schedule or scenario (fusion) file")
     s.add_argument("--objective", default=None, help="design objective (see docs/design.md)")
-    s.add_argument("--min-dwell", type=_positive_seconds, default=None, metavar="S",
+    s.add_argument("--min-dwell", type=_positive("s"), default=None, metavar="S",
                    help="shortest allowed dwell, s (default: the shortest stop of the file)")
     s.add_argument("--lat", type=_latitude, default=45.0, help="latitude, deg (default 45)")
     s.set_defaults(func=cmd_design)
