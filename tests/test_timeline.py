@@ -88,7 +88,7 @@ def test_open_cycle_repeats_as_power_of_end_matrix():
     assert not tl.closes
     t = np.array([3.0, 12.0, 17.0])
     np.testing.assert_allclose(tl.C_bp(t + 2 * tl.period), tl.C_end @ tl.C_end @ tl.C_bp(t), atol=1e-14)
-    with pytest.raises(SchemeError, match="does not return the mount"):
+    with pytest.raises(SchemeError, match="must return the mount to its start"):
         Timeline(Scheme("bad", s.segments, closed=True))
 
 
