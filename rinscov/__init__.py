@@ -58,10 +58,14 @@ A = 0, B = 90, C = 180, D = 270 deg about z.
 
 Layers (one way only, checked by import-linter)
 -----------------------------------------------
-numerics (``earth``, ``frames``, ``imu``, ``schemes``, ``timeline``,
-``fusion``, ``modulation``, ...) <- file loading (``units``, ``modelfiles``)
-<- analyses and reports <- ``cli``.  The numerics never import pint, TOML
-parsers, matplotlib or the CLI.
+the core (``earth``, ``frames``, ``imu``, ``schemes``, ``timeline``,
+``fusion``, ``scenario``) <- ``modulation`` <- the two models, independent of
+each other (``linear``, ``truth``) and ``symbolic`` <- analyses (``design``,
+``simulation``, ``worksize``) <- files (``io``: units, model and scenario
+files, the built-in models) <- reports and the gate <- ``cli``; ``errors``
+(the one error root, :class:`rinscov.errors.RinscovError`) and ``atomic``
+(the one atomic writer) sit below everything.  The numerics never import
+pint, TOML parsers, matplotlib or the CLI.
 """
 
 __version__ = "0.1.0"
