@@ -3,8 +3,8 @@
 
 Both layers describe the same vehicle (rest, or a rhumb line with attitude
 oscillation), the same mounts and fusion policy and the same ``fixed``
-(aided) or ``free`` vertical channel; a ``damped`` vertical loop exists in the
-linear model only and is refused (:meth:`TruthConfig.from_scenario`).
+(aided), ``free`` or ``damped`` (second-order depth/baro loop, its time
+constant and damping ratio) vertical channel.
 """
 import math
 from collections.abc import Callable

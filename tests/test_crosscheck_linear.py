@@ -54,3 +54,28 @@ def test_tilted_vehicle_at_rest_matches_truth():
     cc = cross_check(cfg, t, lin.y[:, :2], lin.y[:, 6:9], rtol=0.01, position_atol=10.0,
                      attitude_atol=0.05 * ARCSEC)
     assert cc.ok, cc.table()
+
+
+@pytest.mark.parametrize("name", ["paper_6pos_imu1", "paper_joint"])
+def test_damped_vertical_channel_matches_truth(name):
+    """The damped depth/baro loop (time constant 100 s, zeta 0.707) in both
+    models: horizontal errors as above, and the vertical position and velocity
+    errors within 1 % of their largest value or 1 cm, 1 mm/s."""
+    from dataclasses import replace
+
+    from rinscov.scenario import VerticalChannel
+    sc = replace(load(model("scenarios", name + ".toml")), vertical=VerticalChannel("damped", 100.0))
+    cfg = config_from_scenario(sc, sample_rate=10.0, noise=False, duration=6 * 3600.0, output_interval=60.0)
+    assert cfg.vertical == "damped" and cfg.vertical_time_constant == 100.0
+    t = np.arange(0.0, cfg.duration + 1e-9, 600.0)
+    lin = propagate_scenario(sc, times=t, covariance=False)
+    cc = cross_check(cfg, t, lin.y[:, :2], lin.y[:, 6:9], rtol=0.01, position_atol=10.0,
+                     attitude_atol=0.05 * ARCSEC)
+    assert cc.ok, cc.table()
+    from rinscov.truth.simulate import simulate
+    tr = simulate(cfg)
+    idx = np.searchsorted(tr.time, t)
+    for truth, linear, atol in ((tr.position_error[idx, 2], lin.y[:, 2], 0.01),
+                                (tr.velocity_error[idx, 2], lin.y[:, 5], 0.001)):
+        assert np.max(np.abs(linear)) > 10 * atol          # the vertical error is there to compare
+        assert np.max(np.abs(truth - linear)) < max(0.01 * np.max(np.abs(linear)), atol)

@@ -20,7 +20,8 @@ def six():
 @pytest.mark.parametrize("kw, match", [
     (dict(imus=()), "one or more ImuErrors"),
     (dict(imus=(Z, Z)), "takes one IMU"),
-    (dict(vertical="damped"), "vertical must be one of"),
+    (dict(vertical="baro"), "vertical must be one of"),
+    (dict(vertical="damped", vertical_time_constant=0.0), "vertical_time_constant must be a positive"),
     (dict(algorithm="four-sample"), "algorithm must be one of"),
     (dict(duration=10.005), "whole number of samples"),
     (dict(output_interval=0.015), "whole number of samples"),
@@ -76,6 +77,9 @@ def test_from_scenario_reads_attributes():
 
     cfg = TruthConfig.from_scenario(S(), sample_rate=10.0, seed=3)
     assert cfg.motion.speed == 5.0 and cfg.initial_position_error == (1.0, 2.0, 0.0) and cfg.seed == 3
-    S.vertical = type("VC", (), {"mode": "damped"})()
-    with pytest.raises(TruthConfigError, match="damped"):
+    S.vertical = type("VC", (), {"mode": "damped", "time_constant": 200.0, "damping": 0.5})()
+    cfg = TruthConfig.from_scenario(S())
+    assert (cfg.vertical, cfg.vertical_time_constant, cfg.vertical_damping) == ("damped", 200.0, 0.5)
+    S.vertical = type("VC", (), {"mode": "baro"})()
+    with pytest.raises(TruthConfigError, match="baro"):
         TruthConfig.from_scenario(S())

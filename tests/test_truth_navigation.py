@@ -103,6 +103,32 @@ def test_free_vertical_channel_diverges_as_cosh():
     assert np.max(np.abs(r.position_error[:, 2] - ref)) < 0.01 * np.max(ref)
 
 
+@pytest.mark.parametrize("tau,zeta", [(100.0, 1.0 / math.sqrt(2.0)), (60.0, 0.3)])
+def test_damped_vertical_channel_is_the_designed_second_order_loop(tau, zeta):
+    """A constant vertical accelerometer bias b drives the damped channel
+    (perfect height reference, k1 = 2 zeta w0, k2 = w0**2 + 2 g / R): with
+    the gravity gradient cancelled, dh'' + 2 zeta w0 dh' + w0**2 dh = b, whose
+    step response is dh = b / w0**2 [1 - exp(-zeta w0 t) (cos wd t +
+    zeta / sqrt(1 - zeta**2) sin wd t)], wd = w0 sqrt(1 - zeta**2) (the
+    textbook second-order step response), and dv_U = dh' + k1 dh."""
+    b = 1e-4
+    imu = ImuErrors("az", accel=SensorErrors(bias=[0.0, 0.0, b]))
+    cfg = TruthConfig(imus=(imu,), latitude=LAT, duration=1500.0, sample_rate=10.0, output_interval=10.0,
+                      vertical="damped", vertical_time_constant=tau, vertical_damping=zeta)
+    r = simulate(cfg)
+    w0 = 1.0 / tau
+    wd = w0 * math.sqrt(1.0 - zeta**2)
+    t = r.time
+    e = np.exp(-zeta * w0 * t)
+    h = b / w0**2 * (1.0 - e * (np.cos(wd * t) + zeta / math.sqrt(1.0 - zeta**2) * np.sin(wd * t)))
+    hdot = b / w0**2 * e * (w0**2 / wd) * np.sin(wd * t)
+    v = hdot + 2.0 * zeta * w0 * h
+    assert np.max(np.abs(r.position_error[:, 2] - h)) < 0.01 * np.max(np.abs(h))
+    assert np.max(np.abs(r.velocity_error[:, 2] - v)) < 0.01 * np.max(np.abs(v))
+    # and it settles: b / w0**2 in height, 2 zeta b / w0 in vertical velocity
+    assert r.position_error[-1, 2] == pytest.approx(b / w0**2, rel=0.01)
+
+
 def test_initial_errors_are_reported_at_t0():
     cfg = TruthConfig(imus=(ZERO,), scheme=six(), latitude=LAT, duration=10.0, sample_rate=10.0, output_interval=1.0,
                       initial_attitude_error=(1e-5, -2e-5, 3e-4), initial_velocity_error=(0.1, -0.2, 0.0),

@@ -737,8 +737,17 @@ def _three_sample(nav, tx, ty, tz, vx, vy, vz, h):
 
 
 @njit(**_JIT)
-def nav_step(nav, tx, ty, tz, vx, vy, vz, dt, vfixed, h_true, vU_true, order):
+def nav_step(nav, tx, ty, tz, vx, vy, vz, dt, vch, h_true, vU_true, order):
     """One strapdown update of ``nav`` from sensor-frame increments.
+
+    ``vch`` is the vertical channel, ``(mode, w0, zeta)``: mode 0 ``fixed``
+    (height and vertical velocity reset to the true ones), 1 ``free``, 2
+    ``damped``: the second-order loop on a perfect height reference,
+    ``dh/dt = v_U - k1 (h - h_true)`` and ``dv_U/dt = ... - k2 (h - h_true)``
+    with ``k1 = 2 zeta w0`` and ``k2 = w0**2 + 2 g / R`` (``R = sqrt(R_M R_N)``,
+    heights included, at the computed position), so that the closed loop is
+    ``s**2 + 2 zeta w0 s + w0**2`` (the linear model's ``damped`` channel,
+    :class:`rinscov.scenario.VerticalChannel`).
 
     ``order`` 2: two-sample coning and sculling; 3: the three-sample
     polynomial algorithm (:func:`_three_sample`), once two previous samples
@@ -779,17 +788,23 @@ def nav_step(nav, tx, ty, tz, vx, vy, vz, dt, vfixed, h_true, vU_true, order):
     vE1 = vE + nx - kx * dt
     vN1 = vN + ny - ky * dt
     vU1 = vU + nz - kz * dt - g * dt
-    if vfixed:
+    vmode = vch[0]
+    dh_ref = h - h_true
+    if vmode == 0.0:
         vU1 = vU_true
+    elif vmode == 2.0:
+        vU1 -= (vch[1] * vch[1] + 2.0 * g / math.sqrt(RMh * RNh)) * dh_ref * dt
     # position (trapezoid)
     dlat = 0.5 * (vN + vN1) * iM * dt
     _kahan(nav, 7, dlat)
     _kahan(nav, 9, 0.5 * (vE + vE1) * iNc * dt)
-    if vfixed:
+    if vmode == 0.0:
         dh = 0.0
         nav[11] = h_true
     else:
         dh = 0.5 * (vU + vU1) * dt
+        if vmode == 2.0:
+            dh -= 2.0 * vch[2] * vch[1] * dh_ref * dt
         nav[11] = h + dh
     # attitude
     b0, b1, b2, b3 = _quat_rv(rx, ry, rz)
@@ -935,7 +950,7 @@ def draw_white(g, m, nbuf):
 
 
 @njit(**_JIT_ALLOC)
-def run(i0, n, fs, mode, vfixed, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
+def run(i0, n, fs, mode, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
         ep, ept, sst, gens, need, sstart, sw, sper, selst, nav, truth, gl, nsub, order, oevery, out, orow):
     """Generate, corrupt and navigate samples ``i0 .. i0 + n - 1``.
 
@@ -1013,7 +1028,7 @@ def run(i0, n, fs, mode, vfixed, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
                     fx += w * bx
                     fy += w * by
                     fz += w * bz
-        nav_step(nav, tx, ty, tz, fx, fy, fz, dt, vfixed, h0, vU, order)
+        nav_step(nav, tx, ty, tz, fx, fy, fz, dt, vch, h0, vU, order)
         if (i + 1) % oevery == 0:
             r = orow[0]
             if r >= out.shape[0]:

@@ -38,7 +38,7 @@ from ..imu import ImuErrors
 from ..scenario import Scenario, ScenarioError, VehicleMotion
 from ..schemes import FusionTable, JointSchedule, Scheme
 
-VERTICAL_MODES = ("fixed", "free")
+VERTICAL_MODES = ("fixed", "free", "damped")
 ALGORITHMS = {"two-sample": 2, "three-sample": 3}
 """Strapdown algorithms (see :mod:`rinscov.truth.strapdown`)."""
 JsonValue: TypeAlias = dict[str, "JsonValue"] | list["JsonValue"] | str | int | float | bool | None
@@ -115,10 +115,16 @@ class TruthConfig:
     output_interval : float, s, spacing of the recorded errors (a whole
         number of samples)
     motion : Motion
-    vertical : {"fixed", "free"}
+    vertical : {"fixed", "free", "damped"}
         ``fixed``: computed height and vertical velocity are reset to the
         truth every step (aided; the linear model's ``fixed`` mode);
-        ``free``: unaided inertial vertical channel.
+        ``free``: unaided inertial vertical channel; ``damped``: the
+        second-order depth/baro loop on a perfect reference (the linear
+        model's ``damped`` mode, :class:`rinscov.scenario.VerticalChannel`).
+    vertical_time_constant : float, s
+        ``1 / w0`` of the damped loop.
+    vertical_damping : float
+        Damping ratio ``zeta`` of the damped loop.
     seed : int, numpy.random.SeedSequence or None
         Root of the noise streams (one spawned child per IMU); ``None`` draws
         fresh entropy, which the result records.
@@ -153,6 +159,8 @@ class TruthConfig:
     output_interval: float = 1.0
     motion: Motion = field(default_factory=Motion)
     vertical: str = "fixed"
+    vertical_time_constant: float = 100.0
+    vertical_damping: float = 1.0 / math.sqrt(2.0)
     seed: int | np.random.SeedSequence | None = None
     noise: bool = True
     quantum_gyro: float = 0.0
@@ -194,6 +202,10 @@ class TruthConfig:
             raise TruthConfigError(f"algorithm must be one of {tuple(ALGORITHMS)}, got {self.algorithm!r}")
         if self.vertical not in VERTICAL_MODES:
             raise TruthConfigError(f"vertical must be one of {VERTICAL_MODES}, got {self.vertical!r}")
+        for k in ("vertical_time_constant", "vertical_damping"):
+            v = getattr(self, k)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not v > 0:
+                raise TruthConfigError(f"{k} must be a positive number, got {v!r}")
         if not isinstance(self.noise, bool):
             raise TruthConfigError(f"noise must be True or False, got {self.noise!r}")
         if not (self.seed is None or isinstance(self.seed, np.random.SeedSequence)
@@ -271,7 +283,8 @@ class TruthConfig:
         # every field of VehicleMotion has a (float) default
         given = cast(dict[str, float], {f.name: getattr(veh, f.name, f.default) for f in fields(VehicleMotion)})
         motion = Motion(**given)
-        mode = getattr(scenario.vertical, "mode", scenario.vertical)
+        vch = scenario.vertical
+        mode = getattr(vch, "mode", vch)
         if mode not in VERTICAL_MODES:
             raise TruthConfigError(f"the truth simulator has no {mode!r} vertical channel; "
                                    f"use one of {VERTICAL_MODES}")
@@ -281,6 +294,8 @@ class TruthConfig:
         kw = dict(imus=tuple(scenario.imus), scheme=rot, policy=scenario.policy,
                   latitude=scenario.latitude, longitude=scenario.longitude, height=scenario.height,
                   duration=scenario.duration, motion=motion, vertical=mode,
+                  vertical_time_constant=getattr(vch, "time_constant", 100.0),
+                  vertical_damping=getattr(vch, "damping", 1.0 / math.sqrt(2.0)),
                   initial_attitude_error=tuple(init.attitude), initial_velocity_error=tuple(init.velocity),
                   initial_position_error=tuple(init.position))
         kw.update(overrides)

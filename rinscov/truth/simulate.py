@@ -14,7 +14,7 @@ import numpy as np
 from ..checks import FloatArray
 from ..fusion import Selector
 from . import _kernels as K
-from .config import ALGORITHMS, TruthConfig, TruthConfigError
+from .config import ALGORITHMS, VERTICAL_MODES, TruthConfig, TruthConfigError
 from .imugen import (
     gauss_legendre,
     init_mount_state,
@@ -73,6 +73,9 @@ class _Run:
             self.sstart, self.sw, self.sper = np.zeros(1), np.ones((1, 1)), 1e300
             C_bp0 = mount_C_bp(self.mounts, self.mst, self.ms, 0, 0.0)
         self.selst = np.zeros(2, dtype=np.int64)
+        # vertical channel (mode, w0, zeta), see _kernels.nav_step
+        self.vch = np.array([float(VERTICAL_MODES.index(config.vertical)), 1.0 / config.vertical_time_constant,
+                             config.vertical_damping])
         self.nav = initial_state(config, self.vf, C_bp0)
         self._prime()
         self.truth = np.array([config.latitude, 0.0, config.longitude, 0.0])
@@ -113,7 +116,7 @@ class _Run:
         c = self.config
         if i0 < 0 or n < 0 or i0 + n > c.n_samples:
             raise ValueError(f"samples {i0}..{i0 + n} lie outside the run (0..{c.n_samples})")
-        K.run(i0, n, self.fs, self.mode, c.vertical == "fixed", self.kind, self.vf, *self.mounts.kernel_args(),
+        K.run(i0, n, self.fs, self.mode, self.vch, self.kind, self.vf, *self.mounts.kernel_args(),
               self.mst, self.ms, *self.errs.kernel_args(), *self.streams.kernel_args(),
               self.sstart, self.sw, self.sper, self.selst, self.nav, self.truth, self.gl,
               self.nsub, ALGORITHMS[c.algorithm], c.output_every, self.out, self.orow)

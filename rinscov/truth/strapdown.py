@@ -22,7 +22,9 @@ and those of the previous sample ``dth0``, ``dv0``:
   rotation vectors, renormalised;
 * vertical channel ``fixed``: height and vertical velocity are reset to the
   truth after every step (as the linear model's ``fixed`` mode, which holds
-  the vertical errors at zero); ``free``: integrated.
+  the vertical errors at zero); ``free``: integrated; ``damped``: the
+  second-order loop on a perfect height reference (see
+  :func:`rinscov.truth._kernels.nav_step`).
 
 Frames
 ------
