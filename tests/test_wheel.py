@@ -29,11 +29,23 @@ def _run(cmd, cwd, timeout=900):
 
 
 @pytest.fixture(scope="module")
-def installed(tmp_path_factory):
+def source(tmp_path_factory):
+    """A clean copy of the checkout's sources (no build folder a previous build may have left, no
+    virtual environments, no reports), as a user's download would be."""
+    import shutil
+    src = tmp_path_factory.mktemp("source") / "rinscov"
+    shutil.copytree(ROOT, src, symlinks=True,
+                    ignore=shutil.ignore_patterns(".venv*", ".git", "reports", "__pycache__", "*.egg-info", "build",
+                                                  "dist", ".hypothesis"))
+    return src
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory, source):
     """(python, rinscov executable, working folder) of a fresh install of the wheel."""
     base = tmp_path_factory.mktemp("wheel")
     dist = base / "dist"
-    _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(dist), ROOT],
+    _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(dist), str(source)],
          cwd=str(base))
     wheels = glob.glob(str(dist / "rinscov-*.whl"))
     assert len(wheels) == 1, wheels
@@ -103,13 +115,10 @@ def _numbers(text):
     return [ln for ln in text.splitlines() if "UTC" not in ln]
 
 
-def test_sdist_carries_every_builtin_model(tmp_path):
+def test_sdist_carries_every_builtin_model(source):
     """The source distribution too (pip builds wheels from it where no wheel fits)."""
-    import shutil
     import tarfile
-    src = tmp_path / "src"
-    shutil.copytree(ROOT, src, symlinks=True,
-                    ignore=shutil.ignore_patterns(".venv*", ".git", "reports", "__pycache__", "*.egg-info", "build"))
+    src = source
     _run([sys.executable, "-c", "import sys; sys.argv = ['setup.py', '-q', 'sdist', '-d', 'dist']; "
           "from setuptools import setup; setup()"], cwd=str(src))
     (sdist,) = glob.glob(str(src / "dist" / "rinscov-*.tar.gz"))
