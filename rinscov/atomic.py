@@ -18,6 +18,19 @@ class OutputError(RinscovError):
     """An output file that cannot be written; the message names it."""
 
 
+def _target(path: str | os.PathLike[str]) -> tuple[str, str]:
+    """``(path, folder)`` after the checks that need no file created."""
+    path = os.fspath(path)
+    d = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(d):
+        raise OutputError(f"cannot write: the folder {d} does not exist", file=path)
+    if os.path.isdir(path):
+        raise OutputError("cannot write: is a folder", file=path)
+    if os.path.exists(path) and not os.access(path, os.W_OK):
+        raise OutputError("cannot write: permission denied", file=path)
+    return path, d
+
+
 def check_writable(path: str | os.PathLike[str]) -> str:
     """Check, before any work starts, that ``path`` can be written.
 
@@ -31,14 +44,7 @@ def check_writable(path: str | os.PathLike[str]) -> str:
     -------
     str, the path.
     """
-    path = os.fspath(path)
-    d = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(d):
-        raise OutputError(f"cannot write: the folder {d} does not exist", file=path)
-    if os.path.isdir(path):
-        raise OutputError("cannot write: is a folder", file=path)
-    if os.path.exists(path) and not os.access(path, os.W_OK):
-        raise OutputError("cannot write: permission denied", file=path)
+    path, d = _target(path)
     try:    # the only sure test of a folder (read-only mounts, sysfs, ACLs) is to create a file in it
         fd, probe = tempfile.mkstemp(dir=d, prefix="." + os.path.basename(path) + ".", suffix=".probe")
         os.close(fd)
@@ -62,8 +68,7 @@ def atomic_write(path: str | os.PathLike[str], write: Callable[[str], object]) -
     -------
     str, the target path.
     """
-    path = check_writable(path)
-    d = os.path.dirname(os.path.abspath(path))
+    path, d = _target(path)      # the temporary file below is itself the test of the folder
     ext = os.path.splitext(path)[1]
     try:
         fd, tmp = tempfile.mkstemp(dir=d, prefix="." + os.path.basename(path) + ".", suffix=".tmp" + ext)

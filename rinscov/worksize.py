@@ -61,6 +61,8 @@ class WorkSize:
         Memory the results take.
     updates : float
         Kalman measurement updates.
+    states : int
+        Error-state dimension (0 for the truth simulator).
     detail : str
         How the numbers came about, for the message.
     """
@@ -69,6 +71,7 @@ class WorkSize:
     samples: float
     output_bytes: float
     updates: float
+    states: int
     detail: str
 
     def excess(self) -> list[str]:
@@ -128,7 +131,7 @@ def linear_work(sc: Scenario, n_outputs: int | None = None, covariance: bool = T
         how = f"step by step: {sc.duration:g} s at {sc.step:g} s = {all_steps:.3g} steps"
     per_output = (n + (n * n if covariance else 0)) * 8.0
     return WorkSize(what=what, operations=runs * steps * n * n, samples=0.0, output_bytes=runs * outs * per_output,
-                    updates=0.0, detail=f"{n} states; {how}")
+                    updates=0.0, states=n, detail=f"{n} states; {how}")
 
 
 def kalman_work(sc: Scenario, n_outputs: int | None = None) -> WorkSize:
@@ -148,9 +151,9 @@ def kalman_work(sc: Scenario, n_outputs: int | None = None) -> WorkSize:
             updates += max(0.0, math.floor((last - m.first) / m.interval) + 1.0)
     runs = 3 if sc.aiding is not None and not sc.aiding.filter.is_truth else 2   # filter, truth, unaided
     w = linear_work(sc, n_outputs, True, runs=runs, what="Kalman analysis")
-    n = _n_states(sc)
+    n = w.states
     return WorkSize(what=w.what, operations=w.operations + updates * n ** 3, samples=0.0,
-                    output_bytes=w.output_bytes, updates=updates,
+                    output_bytes=w.output_bytes, updates=updates, states=n,
                     detail=f"{w.detail}; {updates:.3g} measurement updates")
 
 
@@ -171,7 +174,7 @@ def truth_work(duration: float, sample_rate: float, output_interval: float, runs
     samples = duration * sample_rate * runs
     outs = (math.floor(duration / output_interval + 1e-9) + 1.0) * runs
     return WorkSize(what="truth simulation", operations=samples, samples=samples, output_bytes=outs * 9 * 8.0,
-                    updates=0.0, detail=f"{runs} run(s) of {duration:g} s at {sample_rate:g} Hz")
+                    updates=0.0, states=0, detail=f"{runs} run(s) of {duration:g} s at {sample_rate:g} Hz")
 
 
 def check(work: WorkSize, allow_large: bool = False) -> WorkSize:
