@@ -64,7 +64,9 @@ from typing import cast
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .aids import VelocityLog
 from .checks import FloatArray, vector3
+from .damping import Navigation, schuler_frequency
 from .errors import RinscovError
 from .frames import dcm_from_euler_enu
 from .fusion import Policy, Selector, policy_names
@@ -435,6 +437,10 @@ class Scenario:
     aiding : Aiding or None, Kalman-filter aiding (:mod:`rinscov.linear.kalman`);
         the propagations of :mod:`rinscov.linear.propagate` and
         :mod:`rinscov.linear.budget` ignore it (free inertial)
+    navigation : Navigation, the horizontal damping timeline and designs
+        (:mod:`rinscov.damping`); undamped by default
+    log : VelocityLog or None, the velocity log / DVL (:mod:`rinscov.aids`),
+        the reference of external damping
     """
     name: str
     imus: tuple[ImuErrors, ...]
@@ -454,6 +460,8 @@ class Scenario:
     gauss_markov: bool = True
     description: str = ""
     aiding: Aiding | None = None
+    navigation: Navigation = field(default_factory=Navigation)
+    log: VelocityLog | None = None
 
     def __post_init__(self) -> None:
         imus = tuple(self.imus) if not isinstance(self.imus, ImuErrors) else (self.imus,)
@@ -525,6 +533,30 @@ class Scenario:
                 raise ScenarioError(f"scenario {self.name!r}: {k} must be a {typ.__name__}")
         if self.aiding is not None:
             self._check_aiding()
+        self._check_navigation()
+
+    def _check_navigation(self) -> None:
+        nav = self.navigation
+        if not isinstance(nav, Navigation):
+            raise ScenarioError(f"scenario {self.name!r}: navigation must be a Navigation", key="navigation")
+        if self.log is not None and not isinstance(self.log, VelocityLog):
+            raise ScenarioError(f"scenario {self.name!r}: log must be a VelocityLog or None", key="log")
+        late = [p.start for p in nav.phases if p.start >= self.duration]
+        if late:
+            raise ScenarioError(f"scenario {self.name!r}: a navigation phase starts at {late[0]:g} s, "
+                                f"not before the end of the run ({self.duration:g} s)", key="navigation")
+        if "external" in nav.uses and self.log is None:
+            raise ScenarioError(f"scenario {self.name!r}: external damping needs a velocity log "
+                                "(the reference velocity); name one", key="log")
+        if "external" in nav.uses:
+            _ = nav.external.gains(self.omega_s)
+        if "internal" in nav.uses:
+            _ = nav.internal.design(self.omega_s)          # a lag time without a design fails at load
+
+    @property
+    def omega_s(self) -> float:
+        """Schuler frequency at the initial place, rad/s: the damping designs use it."""
+        return schuler_frequency(self.latitude, self.height)
 
     def _check_aiding(self) -> None:
         a = self.aiding
