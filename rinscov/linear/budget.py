@@ -36,7 +36,7 @@ from .. import earth
 from ..atomic import write_atomic
 from ..checks import FloatArray
 from ..scenario import Scenario
-from .errormodel import N_NAV, ErrorModel
+from .errormodel import ErrorModel
 from .propagate import Progress, PropagationError, run
 
 Quantity: TypeAlias = tuple[str, int | None, str, float]
@@ -288,7 +288,7 @@ def budget_scenario(scenario: Scenario, times: Iterable[float] | None = None, fo
     for k, name in enumerate(model.states):
         if x0[k] == 0.0 and s0[k] == 0.0:
             continue
-        sources.append(("initial." + name) if k < N_NAV else name)
+        sources.append(("initial." + name) if k < model.n_nav else name)
         det.append(HPhi[:, k, :] * x0[k])
         var.append(HPhi[:, k, :] ** 2 * s0[k] ** 2)
     for src, Q in zip(model.noise_sources, covs):

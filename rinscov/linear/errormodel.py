@@ -54,6 +54,32 @@ the 3x6 matrix with ``M[i, m] = x_j`` for the m-th pair ``(i, j)`` of
 :data:`rinscov.imu.OFF_DIAGONAL`.  In a joint scheme the block of IMU k is
 weighted by ``Selector.weights(t)[:, k]`` (the navigation uses the weighted
 sum of the IMUs' increments), its white noise by the weight squared.
+
+Damped horizontal loops (:mod:`rinscov.damping`)
+------------------------------------------------
+The navigation block is ``n_nav`` states: the 9 above, then, when some
+phase uses internal damping, ``loop.lag_E, loop.lag_N`` (m/s): the network
+state minus the computed velocity, ``e = z - v_hat``, whose true value is 0
+(so ``e(0) = 0`` exactly).  With ``Wv = d omega_en / d v`` (rows E N U,
+columns vE vN), ``P_h`` the horizontal projection and ``a = 1 - tau1/tau2``:
+
+* internal phases: ``d psi/dt += a Wv e`` (the transport rate comes from
+  ``v_hat + a e``); in every phase ``de/dt = -e / tau2 - P_h d(v_hat)/dt``,
+  where ``d(v_hat)/dt`` linearises to the dv rows of the model (all terms,
+  sensors and noise included) and, in the psi form, minus
+  ``dtheta_dot x v`` (``dv_phi = dv_psi -
+  dtheta x v``, ``dtheta_dot = M (dv - w_en x dr) + dM/dt dr``);
+* external phases: the horizontal difference to the log reference is
+  ``D = P_h (dv - v x psi - L theta_log - C_nb w_log)`` (the same in both
+  forms, with phi for psi: ``dtheta x v + v x dtheta = 0``), ``L theta_log =
+  scale v_n + [v_n x] C_nb mis + C_nb bias - c_n`` (:mod:`rinscov.aids`),
+  and ``d dv/dt += -k1 D``, ``d psi/dt += -k2 Wv D``.
+
+Log states (sensor block, when some phase uses external damping):
+``log.scale``, ``log.mis_{x,y,z}``, ``log.bias_{x,y,z}`` (constants) and,
+for a water-relative log with a current, ``log.current_E``,
+``log.current_N`` (Gauss-Markov); the log's white noise is a nav noise
+source (``log.noise``).
 """
 import math
 from collections.abc import Callable
@@ -65,7 +91,9 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import solve_ivp
 
 from .. import earth
+from ..aids import LOG_CONSTANTS, VelocityLog
 from ..checks import FloatArray
+from ..damping import MODE_CODES
 from ..errors import RinscovError
 from ..frames import skew
 from ..fusion import Selector
@@ -76,7 +104,11 @@ from ..timeline import Timeline
 NAV_PSI = ("psi_E", "psi_N", "psi_U", "dv_E", "dv_N", "dv_U", "dr_E", "dr_N", "dr_U")
 NAV_PHI = ("phi_E", "phi_N", "phi_U", "dv_E", "dv_N", "dv_U", "dlat", "dlon", "dh")
 N_NAV = 9
+"""Core navigation states (attitude, velocity, position); damping-loop
+states follow them in the navigation block (:attr:`ErrorModel.n_nav`)."""
 PSI, DV, DR = slice(0, 3), slice(3, 6), slice(6, 9)
+LOOP_STATES = ("loop.lag_E", "loop.lag_N")
+_INTERNAL, _EXTERNAL = MODE_CODES["internal"], MODE_CODES["external"]
 OUTPUTS = ("pos_E", "pos_N", "pos_U", "vel_E", "vel_N", "vel_U", "att_E", "att_N", "att_U")
 """Navigation output errors of :meth:`ErrorModel.output_map`: position (m,
 ENU), velocity (m/s, computed minus true components) and attitude phi (rad,
@@ -212,6 +244,17 @@ class ErrorModel:
         self.n_imu = sc.n_imu
         nav = NAV_PSI if formulation == "psi" else NAV_PHI
         names = list(nav)
+        self.navigation = sc.navigation
+        self.omega_s = sc.omega_s
+        uses = self.navigation.uses
+        self.has_loop = "internal" in uses
+        if self.has_loop:
+            names += list(LOOP_STATES)
+            d = self.navigation.internal.design(self.omega_s)
+            self.lag_time = d["lag_time"]
+            self.lead_ratio = 1.0 - d["lead_time"] / d["lag_time"]
+        self.n_nav = len(names)
+        self.k1, self.k2 = self.navigation.external.gains(self.omega_s) if "external" in uses else (0.0, 0.0)
         self.imu_layout: list[dict[str, slice | None]] = []
         decay, noises = [], []
         for k, imu in enumerate(sc.imus):
@@ -230,10 +273,22 @@ class ErrorModel:
                 else:
                     lay[sensor + "_gm"] = None
             self.imu_layout.append(lay)
+        self.log = sc.log if "external" in uses else None
+        self.log_layout: dict[str, slice | None] = {}
+        if self.log is not None:
+            self.log_layout["constants"] = slice(len(names), len(names) + len(LOG_CONSTANTS))
+            names += [f"log.{c}" for c in LOG_CONSTANTS]
+            decay += [0.0] * len(LOG_CONSTANTS)
+            if self.log.has_current:
+                self.log_layout["current"] = slice(len(names), len(names) + 2)
+                names += ["log.current_E", "log.current_N"]
+                decay += [1.0 / self.log.current_time] * 2
+            else:
+                self.log_layout["current"] = None
         self.states = tuple(names)
         self.index = {n: i for i, n in enumerate(self.states)}
         self.n = len(self.states)
-        self.n_sensor = self.n - N_NAV
+        self.n_sensor = self.n - self.n_nav
         self.decay = np.array(decay)
         for k, imu in enumerate(sc.imus):
             tag, lay = f"imu{k + 1}", self.imu_layout[k]
@@ -253,29 +308,44 @@ class ErrorModel:
                     st = tuple(range(gm.start, gm.stop))
                     noises.append(NoiseSource(f"{tag}.{sensor}_bias_instability", "sensor", k, sensor, st,
                                               tuple(2.0 * se.bias_instability**2 / se.correlation_time)))
+        if self.log is not None:
+            if np.any(self.log.noise > 0):
+                noises.append(NoiseSource("log.noise", "nav", -1, "log"))
+            cur = self.log_layout["current"]
+            if cur is not None:
+                q = 2.0 * self.log.current_sigma**2 / self.log.current_time
+                noises.append(NoiseSource("log.current", "sensor", -1, "log", tuple(range(cur.start, cur.stop)),
+                                          (q, q)))
         self.noise_sources = tuple(noises)
         self.static = self.vehicle.static
         closes = all(tl is None or tl.closes for tl in self.timelines)
-        self.periodic = self.static and closes
+        one_mode = len(set(self.navigation.modes)) == 1
+        self.periodic = self.static and closes and one_mode
         self.period = sc.period if sc.period is not None else STRAPDOWN_PERIOD
-        self._F_static = self._F_nav_at(np.zeros(1))[0] if self.trajectory.static else None
+        self._F_static = (self._F_nav_at(np.zeros(1))[0] if self.trajectory.static and one_mode else None)
 
     # ------------------------------------------------------------ geometry
     def _geometry(self, lat: float) -> tuple[float, float]:
         R_M, R_N = earth.radii(lat, self.trajectory.h)
         return float(R_M), float(R_N)
 
+    @property
+    def F_constant(self) -> FloatArray | None:
+        """``F_nav`` when it is the same at every time (static trajectory, one
+        damping mode), else None; (n_nav, n_nav)."""
+        return self._F_static
+
     def F_nav(self, t: float) -> FloatArray:
-        """Navigation block ``F_nav(t)`` (9, 9) at scalar time t, s."""
+        """Navigation block ``F_nav(t)`` (n_nav, n_nav) at scalar time t, s."""
         if self._F_static is not None:
             return self._F_static
         return self.F_nav_many(np.array([float(t)]))[0]
 
     def F_nav_many(self, t: ArrayLike) -> FloatArray:
-        """``F_nav`` at times t (n,), shape (n, 9, 9)."""
+        """``F_nav`` at times t (n,), shape (n, n_nav, n_nav)."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         if self._F_static is not None:
-            return np.broadcast_to(self._F_static, (len(t), 9, 9))
+            return np.broadcast_to(self._F_static, (len(t),) + self._F_static.shape)
         return self._F_nav_at(t)
 
     def _F_nav_at(self, t: ArrayLike) -> FloatArray:
@@ -317,6 +387,67 @@ class ErrorModel:
             k1, k2 = self.vertical.gains(g, np.sqrt(R_M * R_N))
             F[:, 8, 8] -= k1
             F[:, 5, 8] -= k2
+        if self.navigation.undamped:
+            return F
+        return self._damped(t, F, lat, R_M, R_N, w_en)
+
+    # ------------------------------------------------------------- damping
+    def _Wv(self, lat: FloatArray, R_M: FloatArray, R_N: FloatArray) -> FloatArray:
+        """``d omega_en / d v`` (n, 3, 3) (columns vE, vN, vU)."""
+        W = np.zeros((len(lat), 3, 3))
+        W[:, 0, 1] = -1.0 / R_M
+        W[:, 1, 0] = 1.0 / R_N
+        W[:, 2, 0] = np.tan(lat) / R_N
+        return W
+
+    def _delta_rows(self, n: int) -> FloatArray:
+        """``D`` of external damping in terms of the core states, (n, 3, 9):
+        ``P_h (dv - v x psi)``."""
+        v = self.trajectory.v_n
+        D = np.zeros((n, 3, N_NAV))
+        D[:, 0, 3] = D[:, 1, 4] = 1.0
+        D[:, 0:2, PSI] = -skew(v)[0:2]
+        return D
+
+    def _damped(self, t: FloatArray, F9: FloatArray, lat: FloatArray, R_M: FloatArray, R_N: FloatArray,
+                w_en: FloatArray) -> FloatArray:
+        """The navigation block with the damping terms of the phases at t
+        (see the module docstring), (n, n_nav, n_nav)."""
+        n, nn = len(t), self.n_nav
+        F = np.zeros((n, nn, nn))
+        F[:, :N_NAV, :N_NAV] = F9
+        mode = self.navigation.mode_at(t)
+        Wv = self._Wv(lat, R_M, R_N)
+        ext = mode == _EXTERNAL
+        if np.any(ext):
+            D = self._delta_rows(n)
+            F[ext, 3:6, :N_NAV] -= self.k1 * D[ext]
+            F[ext, 0:3, :N_NAV] -= self.k2 * np.matmul(Wv[ext], D[ext])
+        if self.has_loop:
+            e = slice(N_NAV, N_NAV + 2)
+            inn = mode == _INTERNAL
+            F[inn, 0:3, e] += self.lead_ratio * Wv[inn][:, :, 0:2]
+            F[:, e, :] = -F[:, 3:5, :]
+            F[:, N_NAV, N_NAV] -= 1.0 / self.lag_time
+            F[:, N_NAV + 1, N_NAV + 1] -= 1.0 / self.lag_time
+            if self.formulation == "psi":
+                # d(v_hat)/dt = d(dv_psi)/dt - dtheta_dot x v with dtheta = M dr:
+                # dtheta_dot = M (dv - w_en x dr) + (dM/dL) (v_N / R_M) dr
+                v = self.trajectory.v_n
+                vx = skew(v)
+                M = np.zeros((n, 3, 3))
+                M[:, 0, 1] = -1.0 / R_M
+                M[:, 1, 0] = 1.0 / R_N
+                M[:, 2, 0] = np.tan(lat) / R_N
+                dRM, dRN = _dradii(lat)
+                Mdot = np.zeros((n, 3, 3))
+                Mdot[:, 0, 1] = dRM / R_M**2
+                Mdot[:, 1, 0] = -dRN / R_N**2
+                Mdot[:, 2, 0] = 1.0 / (np.cos(lat) ** 2 * R_N) - np.tan(lat) * dRN / R_N**2
+                Mdot *= (v[1] / R_M)[:, None, None]
+                VM = np.matmul(vx, M)[:, 0:2]
+                F[:, e, DV] -= VM
+                F[:, e, DR] += np.matmul(VM, skew(w_en)) - np.matmul(vx, Mdot)[:, 0:2]
         return F
 
     def _phi_blocks(self, F: FloatArray, lat: FloatArray, R_M: FloatArray, R_N: FloatArray, v: FloatArray,
@@ -393,37 +524,91 @@ class ErrorModel:
         return np.stack(C_np), np.stack(w_ip), np.stack(f_p), w
 
     def B(self, t: ArrayLike, kin: Kinematics | None = None) -> FloatArray:
-        """Sensor-to-navigation input matrix at times ``t``, (n, 9, n_sensor)."""
+        """Sensor-to-navigation input matrix at times ``t``, (n, n_nav, n_sensor)."""
         C_np, w_ip, f_p, w = self.kinematics(t) if kin is None else kin
         n = C_np.shape[1]
-        out = np.zeros((n, N_NAV, self.n_sensor))
+        nn = self.n_nav
+        out = np.zeros((n, nn, self.n_sensor))
         for k, lay in enumerate(self.imu_layout):
             wk = w[:, k][:, None, None]
             for sensor, x, rows, sign in (("gyro", w_ip[k], PSI, -1.0), ("accel", f_p[k], DV, 1.0)):
                 sl = cast(slice, lay[sensor])
-                cols = slice(sl.start - N_NAV, sl.stop - N_NAV)
+                cols = slice(sl.start - nn, sl.stop - nn)
                 out[:, rows, cols] = sign * wk * np.einsum("nij,njm->nim", C_np[k], input_matrix(x))
                 gm = lay[sensor + "_gm"]
                 if gm is not None:
-                    out[:, rows, gm.start - N_NAV:gm.stop - N_NAV] = sign * wk * C_np[k]
+                    out[:, rows, gm.start - nn:gm.stop - nn] = sign * wk * C_np[k]
+        if self.log is not None:
+            self._log_inputs(np.atleast_1d(np.asarray(t, dtype=float)), out)
         if self.vertical.mode == "fixed":
             out[:, 5, :] = 0.0
+        if self.has_loop:
+            out[:, N_NAV:N_NAV + 2, :] = -out[:, 3:5, :]
         return out
+
+    def _vehicle_C_nb(self, t: FloatArray) -> FloatArray:
+        if self.vehicle.static:
+            return np.broadcast_to(self.vehicle.attitude(np.zeros(1))[0][0], (len(t), 3, 3))
+        return self.vehicle.attitude(t)[0]
+
+    def _log_gain(self, t: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """``(G, ext)``: the map (n, 9, 3) from a reference-velocity error in
+        n into the core rows in external phases, ``[k2 Wv P_h; k1 P_h]``
+        (zero elsewhere), and the external-phase flags (n,)."""
+        ext = self.navigation.mode_at(t) == _EXTERNAL
+        lat = self.trajectory.latlon(t)[0]
+        R_M, R_N = earth.radii(lat, self.trajectory.h)
+        G = np.zeros((len(t), N_NAV, 3))
+        Ph = np.diag([1.0, 1.0, 0.0])
+        G[:, 0:3, :] = self.k2 * self._Wv(lat, R_M, R_N) @ Ph
+        G[:, 3:6, :] = self.k1 * Ph
+        G[~ext] = 0.0
+        return G, ext
+
+    def _log_inputs(self, t: FloatArray, out: FloatArray) -> None:
+        """Columns of the log states in ``out`` (in place): ``G L`` with ``L``
+        of the module docstring."""
+        nn = self.n_nav
+        G, ext = self._log_gain(t)
+        if not np.any(ext):
+            return
+        C_nb = self._vehicle_C_nb(t)
+        v = self.trajectory.v_n
+        L = np.zeros((len(t), 3, len(LOG_CONSTANTS)))
+        L[:, :, 0] = v
+        L[:, :, 1:4] = np.matmul(skew(v), C_nb)
+        L[:, :, 4:7] = C_nb
+        c = cast(slice, self.log_layout["constants"])
+        out[:, :N_NAV, c.start - nn:c.stop - nn] += np.matmul(G, L)
+        cur = self.log_layout["current"]
+        if cur is not None:
+            out[:, :N_NAV, cur.start - nn:cur.stop - nn] -= G[:, :, 0:2]
 
     def nav_noise(self, source: NoiseSource, t: ArrayLike, kin: Kinematics | None = None) -> FloatArray:
         """Spectral density ``G Q G^T`` of a nav noise source at times t,
-        (n, 9, 9), state^2/s."""
-        C_np, _, _, w = self.kinematics(t) if kin is None else kin
-        k = source.imu
-        se = getattr(self.scenario.imus[k], source.sensor)
-        rows = PSI if source.sensor == "gyro" else DV
-        C = C_np[k]
-        W = np.zeros((C.shape[0], N_NAV, N_NAV))
-        W[:, rows, rows] = (w[:, k] ** 2)[:, None, None] * np.einsum("nij,j,nkj->nik", C, se.white**2, C)
+        (n, n_nav, n_nav), state^2/s."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        if source.sensor == "log":
+            G, _ = self._log_gain(t)
+            G = np.matmul(G, self._vehicle_C_nb(t))
+            W9 = np.einsum("nij,j,nkj->nik", G, cast(VelocityLog, self.log).noise**2, G)
+        else:
+            C_np, _, _, w = self.kinematics(t) if kin is None else kin
+            k = source.imu
+            se = getattr(self.scenario.imus[k], source.sensor)
+            rows = PSI if source.sensor == "gyro" else DV
+            C = C_np[k]
+            W9 = np.zeros((C.shape[0], N_NAV, N_NAV))
+            W9[:, rows, rows] = (w[:, k] ** 2)[:, None, None] * np.einsum("nij,j,nkj->nik", C, se.white**2, C)
         if self.vertical.mode == "fixed":
-            W[:, 5, :] = 0.0
-            W[:, :, 5] = 0.0
-        return W
+            W9[:, 5, :] = 0.0
+            W9[:, :, 5] = 0.0
+        if self.n_nav == N_NAV:
+            return W9
+        S = np.zeros((self.n_nav, N_NAV))          # the loop states see minus the dv noise
+        S[:N_NAV] = np.eye(N_NAV)
+        S[N_NAV, 3] = S[N_NAV + 1, 4] = -1.0
+        return np.einsum("ia,nab,jb->nij", S, W9, S)
 
     # --------------------------------------------------------- breakpoints
     def breaks(self, t_a: float, t_b: float) -> FloatArray:
@@ -433,6 +618,7 @@ class ErrorModel:
         for tl in self.timelines:
             if tl is not None:
                 out.append(tl.boundaries(t_a, t_b))
+        out.append(self.navigation.switches(t_a, t_b))
         if self.selector is not None:
             out.append(self.selector.boundaries(t_a, t_b))
         b = np.unique(np.concatenate(out))
@@ -455,7 +641,8 @@ class ErrorModel:
     # -------------------------------------------------------- initial data
     def initial_state(self) -> FloatArray:
         """Deterministic initial state (N,): the stated initial nav errors and
-        sensor errors; Gauss-Markov states start at zero."""
+        sensor and log errors; Gauss-Markov states (current included) and
+        the damping-loop states start at zero."""
         x = np.zeros(self.n)
         ini = self.scenario.initial
         x[:N_NAV] = self._initial_nav(ini.vector)
@@ -463,6 +650,8 @@ class ErrorModel:
             imu = self.scenario.imus[k]
             x[lay["gyro"]] = imu.gyro.deterministic
             x[lay["accel"]] = imu.accel.deterministic
+        if self.log is not None:
+            x[self.log_layout["constants"]] = self.log.constants
         if self.vertical.mode == "fixed":
             x[[5, 8]] = 0.0
         return x
@@ -483,6 +672,8 @@ class ErrorModel:
             for sensor in ("gyro", "accel"):
                 if lay[sensor + "_gm"] is not None:
                     s[lay[sensor + "_gm"]] = getattr(imu, sensor).bias_instability
+        if self.log is not None and self.log_layout["current"] is not None:
+            s[self.log_layout["current"]] = self.log.current_sigma
         return s
 
     # ------------------------------------------------------- output maps

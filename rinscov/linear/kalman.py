@@ -58,7 +58,7 @@ from ..checks import FloatArray
 from ..errors import RinscovError
 from ..imu import ImuErrors, SensorErrors
 from ..scenario import Aiding, FilterModel, Measurement, Scenario
-from .errormodel import N_NAV, OUTPUTS, ErrorModel
+from .errormodel import OUTPUTS, ErrorModel
 from .propagate import Progress, UpdateEvent, propagate_scenario
 
 MEASURED_ROWS = {"position": (0, 1), "zero_velocity": (3, 4, 5), "depth": (2,)}
@@ -267,10 +267,11 @@ def embedding(true_model: ErrorModel, filter_model: ErrorModel) -> NDArray[np.in
                           f"{' ...' if len(missing) > 6 else ''} (a filter IMU set with a bias "
                           "instability the true one does not have?)")
     idx = np.array([true_model.index[s] for s in filter_model.states])
-    if filter_model.states[:N_NAV] != true_model.states[:N_NAV]:
+    nn = true_model.n_nav
+    if filter_model.n_nav != nn or filter_model.states[:nn] != true_model.states[:nn]:
         raise KalmanError("the filter and the true model use different navigation states")
-    sens = idx[N_NAV:] - N_NAV
-    bad = [filter_model.states[N_NAV + i] for i in np.flatnonzero(
+    sens = idx[nn:] - nn
+    bad = [filter_model.states[nn + i] for i in np.flatnonzero(
         np.abs(true_model.decay[sens] - filter_model.decay) > 1e-12 * np.maximum(true_model.decay[sens], 1e-300))]
     if bad:
         raise KalmanError(f"the filter assumes other correlation times for {', '.join(bad[:6])}; the "

@@ -56,7 +56,7 @@ from ..atomic import write_atomic
 from ..checks import FloatArray
 from ..errors import RinscovError
 from ..scenario import Scenario
-from .errormodel import N_NAV, OUTPUTS, ErrorModel, NoiseSource
+from .errormodel import OUTPUTS, ErrorModel, NoiseSource
 
 GRID_TOL = 1e-9          # s: grid points closer than this are merged
 BATCH = 2048             # sub-intervals per vectorised batch
@@ -193,17 +193,18 @@ class Transition:
 
     @property
     def Phi(self) -> FloatArray:
-        n = N_NAV + len(self.D)
+        nn = len(self.A)
+        n = nn + len(self.D)
         P = np.zeros((n, n))
-        P[:N_NAV, :N_NAV] = self.A
-        P[:N_NAV, N_NAV:] = self.N
-        P[N_NAV:, N_NAV:] = np.diag(self.D)
+        P[:nn, :nn] = self.A
+        P[:nn, nn:] = self.N
+        P[nn:, nn:] = np.diag(self.D)
         return P
 
 
 def _apply_cov(A: FloatArray, N: FloatArray, D: FloatArray, P: FloatArray) -> FloatArray:
     """``Phi P Phi^T`` for the block Phi, P full symmetric."""
-    nn = N_NAV
+    nn = len(A)
     Pn, Pc, Ps = P[:nn, :nn], P[:nn, nn:], P[nn:, nn:]
     U = A @ Pn + N @ Pc.T
     V = A @ Pc + N @ Ps
@@ -218,8 +219,9 @@ def _apply_cov(A: FloatArray, N: FloatArray, D: FloatArray, P: FloatArray) -> Fl
 
 def _apply_det(A: FloatArray, N: FloatArray, D: FloatArray, X: FloatArray) -> FloatArray:
     out = np.empty_like(X)
-    out[:N_NAV] = A @ X[:N_NAV] + N @ X[N_NAV:]
-    out[N_NAV:] = D[:, None] * X[N_NAV:]
+    nn = len(A)
+    out[:nn] = A @ X[:nn] + N @ X[nn:]
+    out[nn:] = D[:, None] * X[nn:]
     return out
 
 
@@ -305,8 +307,9 @@ class Propagator:
         self.wq = 0.5 * wi
         self.groups = [list(model.noise_sources)] if groups is None else [list(g) for g in groups]
         self.n = model.n
+        self.nn = model.n_nav
         self.m = model.n_sensor
-        self._static_F = model.F_nav(0.0) if model.trajectory.static else None
+        self._static_F = model.F_constant
         self._E = _ExpCache(self._static_F) if self._static_F is not None else None
         self._gamma_cache: dict[tuple[float, float], FloatArray] = {}
         self._vanloan_cache: dict[bytes, FloatArray] = {}
@@ -386,26 +389,28 @@ class Propagator:
 
     # ----------------------------------------------------------- transitions
     def _expF(self, F: FloatArray, u: FloatArray) -> FloatArray:
-        """expm(F u): F (9,9) static or (K,9,9); u (K, ...)."""
+        """expm(F u): F (nn, nn) static or (K, nn, nn); u (K, ...)."""
         if self._E is not None:
             return self._E(u)
         shape = u.shape
-        Fk = F.reshape((F.shape[0],) + (1,) * (len(shape) - 1) + (9, 9))
-        M = np.broadcast_to(Fk, shape + (9, 9)) * u[..., None, None]
+        nn = F.shape[-1]
+        Fk = F.reshape((F.shape[0],) + (1,) * (len(shape) - 1) + (nn, nn))
+        M = np.broadcast_to(Fk, shape + (nn, nn)) * u[..., None, None]
         return expm_batch(M)
 
     def _gamma(self, F: FloatArray, h: FloatArray, d: float) -> FloatArray:
-        """``int_0^h e^{F (h - s)} e^{-d s} ds`` for each h (K,) -> (K, 9, 9)."""
-        I9 = np.eye(9)
+        """``int_0^h e^{F (h - s)} e^{-d s} ds`` for each h (K,) -> (K, nn, nn)."""
+        nn = self.nn
+        I9 = np.eye(nn)
 
         def one(Fk: FloatArray, hk: float) -> FloatArray:
-            M = np.zeros((18, 18))
-            M[:9, :9] = Fk
-            M[:9, 9:] = I9
-            M[9:, 9:] = -d * I9
-            return expm(M * hk)[:9, 9:]
+            M = np.zeros((2 * nn, 2 * nn))
+            M[:nn, :nn] = Fk
+            M[:nn, nn:] = I9
+            M[nn:, nn:] = -d * I9
+            return expm(M * hk)[:nn, nn:]
         if self._static_F is not None:
-            out = np.empty((len(h), 9, 9))
+            out = np.empty((len(h), nn, nn))
             hr = np.round(h, 12)
             for x in np.unique(hr):
                 key = (x, d)
@@ -416,16 +421,18 @@ class Propagator:
         return np.stack([one(Fk, hk) for Fk, hk in zip(F, h)])
 
     def _vanloan(self, F: FloatArray, h: FloatArray, W: FloatArray) -> FloatArray:
-        """``int_0^h e^{F s} W e^{F^T s} ds`` for constant W (K, 9, 9)."""
+        """``int_0^h e^{F s} W e^{F^T s} ds`` for constant W (K, nn, nn)."""
+        nn = self.nn
+
         def one(Fk: FloatArray, hk: float, Wk: FloatArray) -> FloatArray:
-            M = np.zeros((18, 18))
-            M[:9, :9] = -Fk
-            M[:9, 9:] = Wk
-            M[9:, 9:] = Fk.T
+            M = np.zeros((2 * nn, 2 * nn))
+            M[:nn, :nn] = -Fk
+            M[:nn, nn:] = Wk
+            M[nn:, nn:] = Fk.T
             E = expm(M * hk)
-            Q = E[9:, 9:].T @ E[:9, 9:]
+            Q = E[nn:, nn:].T @ E[:nn, nn:]
             return 0.5 * (Q + Q.T)
-        out = np.empty((len(h), 9, 9))
+        out = np.empty((len(h), nn, nn))
         if self._static_F is not None:
             hr = np.round(h, 12)
             for i in range(len(h)):
@@ -444,8 +451,9 @@ class Propagator:
 
         Returns
         -------
-        dict with A (K, 9, 9), N (K, 9, m), D (K, m) and Q, a list (one per
-        group) of ``(Qnn (K,9,9), Qns (K,9,m) or None, Qss (K,m) or None)``.
+        dict with A (K, nn, nn), N (K, nn, m), D (K, m) and Q, a list (one
+        per group) of ``(Qnn (K,nn,nn), Qns (K,nn,m) or None, Qss (K,m) or
+        None)``, ``nn`` the navigation block (:attr:`ErrorModel.n_nav`).
         """
         model = self.model
         K = len(a)
@@ -459,7 +467,7 @@ class Propagator:
             F = model.F_nav_many(mid)
             A = expm_batch(F * h[:, None, None])
         D = np.exp(-model.decay[None, :] * h[:, None])
-        N = np.zeros((K, N_NAV, m))
+        N = np.zeros((K, self.nn, m))
         ic, iv = np.flatnonzero(const), np.flatnonzero(~const)
         Fc = F if self._static_F is not None else F[ic]
         Fv = F if self._static_F is not None else F[iv]
@@ -468,13 +476,13 @@ class Propagator:
         if len(ic):
             for d, cols in self._decay_groups:
                 G = self._gamma(Fc, h[ic], d)
-                N[np.ix_(ic, np.arange(N_NAV), cols)] = np.einsum("kij,kjc->kic", G, cast(FloatArray, Bc)[:, :, cols])
+                N[np.ix_(ic, np.arange(self.nn), cols)] = np.einsum("kij,kjc->kic", G, cast(FloatArray, Bc)[:, :, cols])
         if len(iv):
             s = h[iv, None] * u[None, :]                      # (Kv, q)
             tn = a[iv, None] + s
             kin_v = model.kinematics(tn.ravel())
-            Bv = model.B(tn.ravel(), kin_v).reshape(len(iv), len(u), N_NAV, m)
-            Ev = self._expF(Fv, h[iv, None] - s)            # (Kv, q, 9, 9)
+            Bv = model.B(tn.ravel(), kin_v).reshape(len(iv), len(u), self.nn, m)
+            Ev = self._expF(Fv, h[iv, None] - s)            # (Kv, q, nn, nn)
             decay_s = np.exp(-model.decay[None, None, :] * s[:, :, None])   # (Kv, q, m)
             wts = h[iv, None] * wq[None, :]
             Bw = Bv * (decay_s * wts[:, :, None])[:, :, None, :]
@@ -482,7 +490,7 @@ class Propagator:
         Q: list[NoiseBlocks] = []
         nested = None
         for group in self.groups:
-            Qnn = np.zeros((K, N_NAV, N_NAV))
+            Qnn = np.zeros((K, self.nn, self.nn))
             Qns: FloatArray | None = None
             Qss: FloatArray | None = None
             for src in group:
@@ -491,12 +499,12 @@ class Propagator:
                         W = model.nav_noise(src, mid[ic], kin_c)
                         Qnn[ic] += self._vanloan(Fc, h[ic], W)
                     if len(iv):
-                        W = model.nav_noise(src, tn.ravel(), kin_v).reshape(len(iv), len(u), N_NAV, N_NAV)
+                        W = model.nav_noise(src, tn.ravel(), kin_v).reshape(len(iv), len(u), self.nn, self.nn)
                         EW = np.matmul(Ev, W * wts[:, :, None, None])
                         Qnn[iv] += np.matmul(EW, np.swapaxes(Ev, -1, -2)).sum(axis=1)
                 else:
                     if Qns is None:
-                        Qns = np.zeros((K, N_NAV, m))
+                        Qns = np.zeros((K, self.nn, m))
                         Qss = np.zeros((K, m))
                     if nested is None:
                         nested = self._nested(a, h, F, Bc, ic, iv)
@@ -509,19 +517,19 @@ class Propagator:
         """Nodes, weights, input matrix and exponentials of the nested
         quadrature, shared by every sensor-noise source of a batch."""
         model, u, wq = self.model, self.u, self.wq
-        cols = np.unique(np.concatenate([np.array(src.states) - N_NAV for g in self.groups for src in g
+        cols = np.unique(np.concatenate([np.array(src.states) - self.nn for g in self.groups for src in g
                                          if src.kind == "sensor"]))
         K, nq = len(a), len(u)
         s = h[:, None] * u[None, :]                                   # (K, q)
         r = s[:, :, None] + (h[:, None, None] - s[:, :, None]) * u[None, None, :]   # (K, q, q)
         wr = (h[:, None] - s)[:, :, None] * wq[None, None, :]          # (K, q, q)
-        BS = np.zeros((K, nq, nq, N_NAV, len(cols)))
+        BS = np.zeros((K, nq, nq, self.nn, len(cols)))
         if len(ic):
             BS[ic] = cast(FloatArray, Bc)[:, None, None][..., cols]      # given with ic
         if len(iv):
             tv = (a[iv, None, None] + r[iv]).ravel()     # absolute times of the nested nodes
-            BS[iv] = model.B(tv)[..., cols].reshape(len(iv), nq, nq, N_NAV, len(cols))
-        E = self._expF(F, h[:, None, None] - r)                       # (K, q, q, 9, 9)
+            BS[iv] = model.B(tv)[..., cols].reshape(len(iv), nq, nq, self.nn, len(cols))
+        E = self._expF(F, h[:, None, None] - r)                       # (K, q, q, nn, nn)
         EB = np.matmul(E, BS) * wr[..., None, None]                   # (K, q, q, 9, |cols|)
         return dict(cols=cols, s=s, r=r, EB=EB)
 
@@ -530,7 +538,7 @@ class Propagator:
         """Nested Gauss-Legendre quadrature of the noise of a source that
         drives sensor states (see the module docstring)."""
         model, wq = self.model, self.wq
-        S = np.array(src.states) - N_NAV
+        S = np.array(src.states) - self.nn
         q = np.array(src.intensity)
         dS = model.decay[S]
         s, r = nested["s"], nested["r"]
@@ -582,7 +590,7 @@ class Propagator:
             for g, P in enumerate(covs):
                 Qnn, Qns, Qss = tr["Q"][g]
                 sq = Qns is not None
-                no = nav_only[g] and not np.any(P[N_NAV:])
+                no = nav_only[g] and not np.any(P[self.nn:])
                 _cov_steps(tr["A"], tr["N"], tr["D"], Qnn,
                            Qns if sq else np.zeros((1, 1, 1)), Qss if sq else np.zeros((1, 1)),
                            sq, no, P, sv, P_out[g])
@@ -595,8 +603,8 @@ class Propagator:
         X = np.eye(self.n)
         covs = [np.zeros((self.n, self.n)) for _ in self.groups]
         self.advance(t_a, t_b, X, covs, must=must)
-        return Transition(X[:N_NAV, :N_NAV].copy(), X[:N_NAV, N_NAV:].copy(),
-                          np.diag(X[N_NAV:, N_NAV:]).copy(), covs)
+        return Transition(X[:self.nn, :self.nn].copy(), X[:self.nn, self.nn:].copy(),
+                          np.diag(X[self.nn:, self.nn:]).copy(), covs)
 
 
 # ============================================================ the two drivers
@@ -833,8 +841,9 @@ class PropagationResult:
             for i, name in enumerate(self.outputs):
                 cols[f"{name}_sigma_{units[name[:3]]}"] = np.sqrt(np.maximum(self.y_var[:, i], 0.0))
             cols["pos_H_sigma_m"] = cast(FloatArray, self.horizontal_sigma)     # y_var is given
-        for i, name in enumerate(self.states[:N_NAV]):
-            cols[f"x.{name}"] = self.x[:, i]
+        for i, name in enumerate(self.states):
+            if "." not in name or name.startswith("loop."):      # the navigation block
+                cols[f"x.{name}"] = self.x[:, i]
         return cols
 
     def to_csv(self, path: str | os.PathLike[str] | None = None) -> str:
