@@ -63,7 +63,7 @@ _TWELFTH = 1.0 / 12.0
 _SIXTH = 1.0 / 6.0
 _GL4_X = tuple(0.5 * (x + 1.0) for x in np.polynomial.legendre.leggauss(4)[0])
 _GL4_W = tuple(0.5 * w for w in np.polynomial.legendre.leggauss(4)[1])
-NAV_SIZE = 31
+NAV_SIZE = 32
 N_OUT = 12
 """Output columns: t, position error E N U (m), velocity error E N U (m/s),
 attitude error phi E N U (rad), latitude and longitude errors (rad)."""
@@ -737,8 +737,16 @@ def _three_sample(nav, tx, ty, tz, vx, vy, vz, h):
 
 
 @njit(**_JIT)
-def nav_step(nav, tx, ty, tz, vx, vy, vz, dt, vch, h_true, vU_true, order):
+def nav_step(nav, tx, ty, tz, vx, vy, vz, dt, vch, h_true, vU_true, order, hd):
     """One strapdown update of ``nav`` from sensor-frame increments.
+
+    ``hd`` is the horizontal damping, ``(mode, k1, k2, a, tau2, vref_E,
+    vref_N)`` (:mod:`rinscov.damping`): mode 0 undamped, 1 internal (the
+    transport rate of the attitude update from ``v + a (z - v)``, ``a = 1 -
+    tau1/tau2``, with the network state ``dz/dt = (v - z) / tau2`` in
+    ``nav[30:32]``, run in every mode), 2 external (``dv/dt -= k1 D`` and the
+    transport rate from ``v - k2 D``, ``D = v - v_ref`` horizontal).  The
+    Coriolis term and the position keep the raw velocity.
 
     ``vch`` is the vertical channel, ``(mode, w0, zeta)``: mode 0 ``fixed``
     (height and vertical velocity reset to the true ones), 1 ``free``, 2
@@ -756,7 +764,8 @@ def nav_step(nav, tx, ty, tz, vx, vy, vz, dt, vch, h_true, vU_true, order):
     compensation, 11 height, 12-14 / 15-17 previous angle / velocity
     increments, 18-20 previous change of v_n, 21 previous latitude change, 22
     previous height change, 23 number of previous samples (up to 2), 24-26 /
-    27-29 the angle / velocity increments before the previous ones.
+    27-29 the angle / velocity increments before the previous ones, 30-31
+    the damping network state (east, north, m/s).
     """
     q0, q1, q2, q3 = nav[0], nav[1], nav[2], nav[3]
     vE, vN, vU = nav[4], nav[5], nav[6]
@@ -771,7 +780,22 @@ def nav_step(nav, tx, ty, tz, vx, vy, vz, dt, vch, h_true, vU_true, order):
     iNc = iN / cL
     wiey, wiez = OMEGA_IE * cL, OMEGA_IE * sL
     wenx, weny, wenz = -vmN * iM, vmE * iN, vmE * sL * iNc
-    zx, zy, zz = wenx * dt, (wiey + weny) * dt, (wiez + wenz) * dt
+    # horizontal damping: the velocity that drives the transport rate of the attitude
+    hmode = hd[0]
+    izt = 1.0 / hd[4]
+    zmE = nav[30] + 0.5 * dt * izt * (vE - nav[30])
+    zmN = nav[31] + 0.5 * dt * izt * (vN - nav[31])
+    nav[30] += dt * izt * (vmE - zmE)
+    nav[31] += dt * izt * (vmN - zmN)
+    uE, uN = vmE, vmN
+    dE = dN = 0.0
+    if hmode == 1.0:
+        uE = vmE + hd[3] * (zmE - vmE)
+        uN = vmN + hd[3] * (zmN - vmN)
+    elif hmode == 2.0:
+        dE, dN = vmE - hd[5], vmN - hd[6]
+        uE, uN = vmE - hd[2] * dE, vmN - hd[2] * dN
+    zx, zy, zz = -uN * iM * dt, (wiey + uE * iN) * dt, (wiez + uE * sL * iNc) * dt
     nprev = nav[23]
     if order == 3 and nprev >= 2.0:
         rx, ry, rz, ax, ay, az = _three_sample(nav, tx, ty, tz, vx, vy, vz, dt)
@@ -785,8 +809,8 @@ def nav_step(nav, tx, ty, tz, vx, vy, vz, dt, vch, h_true, vU_true, order):
     cx, cy, cz = _cross(zx, zy, zz, nx, ny, nz)
     nx, ny, nz = nx - 0.5 * cx, ny - 0.5 * cy, nz - 0.5 * cz
     kx, ky, kz = _cross(wenx, 2.0 * wiey + weny, 2.0 * wiez + wenz, vmE, vmN, vmU)
-    vE1 = vE + nx - kx * dt
-    vN1 = vN + ny - ky * dt
+    vE1 = vE + nx - kx * dt - hd[1] * dE * dt
+    vN1 = vN + ny - ky * dt - hd[1] * dN * dt
     vU1 = vU + nz - kz * dt - g * dt
     vmode = vch[0]
     dh_ref = h - h_true
@@ -915,6 +939,71 @@ def record(out, r, t, mode, kind, vf, nav, truth, mst, ms, mint, pc, geo, scratc
     out[r, 11] = dlon
 
 
+# ------------------------------------------------------------ velocity log
+LG_WATER, LG_SCALE, LG_MIS, LG_BIAS, LG_CSIG, LG_CTAU, LG_NOISE, LG_NOISE_ON, LG_SIZE = 0, 1, 2, 5, 8, 9, 10, 13, 14
+"""Layout of the log parameters ``lgp`` (see :mod:`rinscov.aids`): water
+(1) or ground (0), scale, misalignment (3), bias (3), current sigma and
+correlation time, noise densities (3), noise on (1) / off (0)."""
+
+
+@njit(**_JIT_ALLOC)
+def log_advance(g, lgp, lgs, dt):
+    """Advance the sea current ``lgs[0:2]`` (Gauss-Markov, exact) over ``dt``
+    and draw the log's white noise of the sample into ``lgs[2:5]`` (m/s,
+    the sample mean of white noise of density ``noise``)."""
+    if lgp[LG_NOISE_ON] == 0.0:
+        return
+    if lgp[LG_WATER] != 0.0 and lgp[LG_CSIG] > 0.0:
+        phi = math.exp(-dt / lgp[LG_CTAU])
+        q = lgp[LG_CSIG] * math.sqrt(1.0 - phi * phi)
+        for i in range(2):
+            lgs[i] = phi * lgs[i] + q * g.standard_normal()
+    r = 1.0 / math.sqrt(dt)
+    for i in range(3):
+        if lgp[LG_NOISE + i] > 0.0:
+            lgs[2 + i] = lgp[LG_NOISE + i] * r * g.standard_normal()
+
+
+@njit(**_JIT)
+def log_reference(t, mode, kind, vf, nav, lgp, lgs, mst, ms, mint, pc, geo, scratch):
+    """The reference velocity ``(v_ref_E, v_ref_N)`` the navigation makes of
+    the log reading at ``t``: ``C_hat_nb [(1 + scale) (I - [mis x]) C_bn (v_n
+    - c_n) + bias + w]`` with the navigator's own attitude."""
+    Ct, Cm, E = scratch[0], scratch[1], scratch[2]
+    if kind == 2:
+        H, P, R, _, _, _ = euler(vf, t)
+        cnb_euler(H, P, R, vf, VF_CB)
+        o = VF_CB
+    else:
+        o = VF_CNB
+    for i in range(3):
+        for j in range(3):
+            Ct[i, j] = vf[o + 3 * i + j]
+    wE, wN, wU = vf[VF_VEH + 7], vf[VF_VEH + 8], vf[VF_VEH + 9]
+    if lgp[LG_WATER] != 0.0:
+        wE -= lgs[0]
+        wN -= lgs[1]
+    bx = Ct[0, 0] * wE + Ct[1, 0] * wN + Ct[2, 0] * wU
+    by = Ct[0, 1] * wE + Ct[1, 1] * wN + Ct[2, 1] * wU
+    bz = Ct[0, 2] * wE + Ct[1, 2] * wN + Ct[2, 2] * wU
+    cx, cy, cz = _cross(lgp[LG_MIS], lgp[LG_MIS + 1], lgp[LG_MIS + 2], bx, by, bz)
+    k = 1.0 + lgp[LG_SCALE]
+    lx = k * (bx - cx) + lgp[LG_BIAS] + lgs[2]
+    ly = k * (by - cy) + lgp[LG_BIAS + 1] + lgs[3]
+    lz = k * (bz - cz) + lgp[LG_BIAS + 2] + lgs[4]
+    quat_to_dcm(nav[0], nav[1], nav[2], nav[3], Cm)
+    if mode == 0:
+        # C_hat_nb = C_hat_np C_pb, C_pb from the encoder of IMU 0
+        th, _ = theta(0, t, mst, ms, pc)
+        mount_cbp(0, th, mst, ms, mint, geo, E)
+        px = E[0, 0] * lx + E[1, 0] * ly + E[2, 0] * lz
+        py = E[0, 1] * lx + E[1, 1] * ly + E[2, 1] * lz
+        pz = E[0, 2] * lx + E[1, 2] * ly + E[2, 2] * lz
+        lx, ly, lz = px, py, pz
+    return (Cm[0, 0] * lx + Cm[0, 1] * ly + Cm[0, 2] * lz,
+            Cm[1, 0] * lx + Cm[1, 1] * ly + Cm[1, 2] * lz)
+
+
 # ------------------------------------------------------------ the run loops
 @njit(**_JIT)
 def _begin_sample(vf, truth, a, dt, moving):
@@ -951,8 +1040,16 @@ def draw_white(g, m, nbuf):
 
 @njit(**_JIT_ALLOC)
 def run(i0, n, fs, mode, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
-        ep, ept, sst, gens, need, sstart, sw, sper, selst, nav, truth, gl, nsub, order, oevery, out, orow):
+        ep, ept, sst, gens, need, sstart, sw, sper, selst, nav, truth, gl, nsub, order, oevery, out, orow,
+        dmp, dst, lgen, lgp, lgs):
     """Generate, corrupt and navigate samples ``i0 .. i0 + n - 1``.
+
+    Horizontal damping: ``dmp`` is ``[k1, k2, a, tau2, P, starts (P),
+    modes (P)]`` (see :func:`nav_step`), ``dst[0]`` the current phase; the
+    phase of a sample is the one in force at its start.  The log (``lgp``,
+    state ``lgs`` (5,), generator ``lgen``; see :func:`log_advance`) is
+    advanced every sample when ``lgp`` is given (size LG_SIZE) and read in
+    external phases.
 
     ``mode`` 0: one IMU, navigated in its p frame (rotating or not);
     ``mode`` 1: the fused stopped-IMU data of several IMUs, resolved in b
@@ -975,11 +1072,24 @@ def run(i0, n, fs, mode, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
     moving = vf[VF_VEH + 7] != 0.0 or vf[VF_VEH + 8] != 0.0
     h0, vU = vf[VF_VEH + 6], vf[VF_VEH + 9]
     P = sstart.shape[0]
+    nph = int(dmp[4])
+    has_log = lgp.shape[0] == LG_SIZE
     for ii in range(n):
         i = i0 + ii
         a = i / fs
         b = (i + 1) / fs
         dt = b - a
+        ph = dst[0]
+        while ph + 1 < nph and dmp[5 + ph + 1] <= a:
+            ph += 1
+        dst[0] = ph
+        hmode = dmp[5 + nph + ph]
+        vrE = vrN = 0.0
+        if has_log:
+            log_advance(lgen, lgp, lgs, dt_nom)
+            if hmode == 2.0:
+                vrE, vrN = log_reference(a, mode, kind, vf, nav, lgp, lgs, mst, ms, mint, pc, geo, scratch)
+        hd = (hmode, dmp[0], dmp[1], dmp[2], dmp[3], vrE, vrN)
         _begin_sample(vf, truth, a, dt, moving)
         tx = ty = tz = fx = fy = fz = 0.0
         if mode == 0:
@@ -1028,7 +1138,7 @@ def run(i0, n, fs, mode, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
                     fx += w * bx
                     fy += w * by
                     fz += w * bz
-        nav_step(nav, tx, ty, tz, fx, fy, fz, dt, vch, h0, vU, order)
+        nav_step(nav, tx, ty, tz, fx, fy, fz, dt, vch, h0, vU, order, hd)
         if (i + 1) % oevery == 0:
             r = orow[0]
             if r >= out.shape[0]:

@@ -31,7 +31,9 @@ from typing import Any, Self, TypeAlias, cast
 
 import numpy as np
 
+from ..aids import VelocityLog
 from ..checks import FloatArray, vector3
+from ..damping import Navigation, schuler_frequency
 from ..errors import RinscovError
 from ..fusion import Policy, Selector, WeightedPolicy
 from ..imu import ImuErrors
@@ -171,6 +173,8 @@ class TruthConfig:
     quadrature_nodes: int = 4
     quadrature_subdivisions: int = 1
     algorithm: str = "two-sample"
+    navigation: Navigation = field(default_factory=Navigation)
+    log: VelocityLog | None = None
 
     def __post_init__(self) -> None:
         imus = (self.imus,) if isinstance(self.imus, ImuErrors) else tuple(self.imus)
@@ -228,6 +232,18 @@ class TruthConfig:
         if round(n) % round(m):
             raise TruthConfigError(f"duration {self.duration} s is not a whole number of output "
                                    f"intervals ({self.output_interval} s)")
+        if not isinstance(self.navigation, Navigation):
+            raise TruthConfigError("navigation must be a rinscov.damping.Navigation")
+        if self.log is not None and not isinstance(self.log, VelocityLog):
+            raise TruthConfigError("log must be a rinscov.aids.VelocityLog or None")
+        if "external" in self.navigation.uses and self.log is None:
+            raise TruthConfigError("external damping needs a velocity log (log=VelocityLog(...))")
+        if any(p.start >= self.duration for p in self.navigation.phases):
+            raise TruthConfigError(f"a navigation phase starts at or after the end of the run ({self.duration:g} s)")
+        try:
+            _ = self.damping_gains
+        except RinscovError as exc:
+            raise TruthConfigError(str(exc)) from None
 
     # ------------------------------------------------------------ derived
     @property
@@ -251,6 +267,21 @@ class TruthConfig:
     @property
     def n_imu(self) -> int:
         return len(self.imus)
+
+    @cached_property
+    def damping_gains(self) -> tuple[float, float, float, float]:
+        """``(k1, k2, a, tau2)`` of the horizontal damping (see
+        :func:`rinscov.truth._kernels.nav_step`), designed for the Schuler
+        frequency of the initial place as the linear model does; unused
+        designs give ``(0, 0, 0, 1)``."""
+        ws = schuler_frequency(self.latitude, self.height)
+        uses = self.navigation.uses
+        k1, k2 = self.navigation.external.gains(ws) if "external" in uses else (0.0, 0.0)
+        a, t2 = 0.0, 1.0
+        if "internal" in uses:
+            d = self.navigation.internal.design(ws)
+            a, t2 = 1.0 - d["lead_time"] / d["lag_time"], d["lag_time"]
+        return k1, k2, a, t2
 
     @property
     def n_samples(self) -> int:
@@ -297,7 +328,8 @@ class TruthConfig:
                   vertical_time_constant=getattr(vch, "time_constant", 100.0),
                   vertical_damping=getattr(vch, "damping", 1.0 / math.sqrt(2.0)),
                   initial_attitude_error=tuple(init.attitude), initial_velocity_error=tuple(init.velocity),
-                  initial_position_error=tuple(init.position))
+                  initial_position_error=tuple(init.position),
+                  navigation=getattr(scenario, "navigation", Navigation()), log=getattr(scenario, "log", None))
         kw.update(overrides)
         return cls(**kw)
 

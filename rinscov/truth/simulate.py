@@ -12,6 +12,7 @@ from typing import cast
 import numpy as np
 
 from ..checks import FloatArray
+from ..damping import MODE_CODES
 from ..fusion import Selector
 from . import _kernels as K
 from .config import ALGORITHMS, VERTICAL_MODES, TruthConfig, TruthConfigError
@@ -77,6 +78,7 @@ class _Run:
         self.vch = np.array([float(VERTICAL_MODES.index(config.vertical)), 1.0 / config.vertical_time_constant,
                              config.vertical_damping])
         self.nav = initial_state(config, self.vf, C_bp0)
+        self._damping(config)
         self._prime()
         self.truth = np.array([config.latitude, 0.0, config.longitude, 0.0])
         n_out = config.n_samples // config.output_every + 1
@@ -85,6 +87,25 @@ class _Run:
         mo = self.mounts
         K.record(self.out, 0, 0.0, self.mode, self.kind, self.vf, self.nav, self.truth, self.mst, self.ms,
                  mo.mint, mo.pc, mo.geo, np.zeros((4, 3, 3)))
+
+    def _damping(self, config: TruthConfig) -> None:
+        """Arrays of the horizontal damping and the log (see
+        :func:`rinscov.truth._kernels.run`); the log's generator is the
+        seed sequence's child after the IMUs' (their streams are unchanged)."""
+        nav = config.navigation
+        codes = [float(MODE_CODES[m]) for m in nav.modes]
+        self.dmp = np.array([*config.damping_gains, float(len(codes)), *nav.starts, *codes])
+        self.dst = np.zeros(1, dtype=np.int64)
+        log = config.log if "external" in nav.uses else None
+        self.lgen = np.random.Generator(np.random.PCG64(self.seed_sequence.spawn(1)[0]))
+        self.lgs = np.zeros(5)
+        if log is None:
+            self.lgp = np.zeros(1)
+            return
+        self.lgp = np.array([1.0 if log.measures == "water" else 0.0, log.scale, *log.misalignment, *log.bias,
+                             log.current_sigma, log.current_time, *log.noise, 1.0 if config.noise else 0.0])
+        if config.noise and log.has_current:
+            self.lgs[0:2] = log.current_sigma * self.lgen.standard_normal(2)     # stationary start
 
     def _prime(self) -> None:
         """Give the navigator the ideal increments of the two samples before
@@ -119,7 +140,8 @@ class _Run:
         K.run(i0, n, self.fs, self.mode, self.vch, self.kind, self.vf, *self.mounts.kernel_args(),
               self.mst, self.ms, *self.errs.kernel_args(), *self.streams.kernel_args(),
               self.sstart, self.sw, self.sper, self.selst, self.nav, self.truth, self.gl,
-              self.nsub, ALGORITHMS[c.algorithm], c.output_every, self.out, self.orow)
+              self.nsub, ALGORITHMS[c.algorithm], c.output_every, self.out, self.orow,
+              self.dmp, self.dst, self.lgen, self.lgp, self.lgs)
 
 
 def simulate(config: TruthConfig, progress: Callable[[int, int], object] | None = None, chunk: int = CHUNK,

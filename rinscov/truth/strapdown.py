@@ -85,4 +85,5 @@ def initial_state(config: TruthConfig, vf: FloatArray, C_bp0: FloatArray | None 
     nav[7] = config.latitude + dN / RMh
     nav[9] = config.longitude + dE / (RNh * cL)
     nav[11] = config.height + dU
+    nav[30:32] = nav[4:6]          # the damping network starts settled on the computed velocity
     return nav
