@@ -70,6 +70,31 @@ def _positive(unit: str) -> Callable[[str], float]:
     return parse
 
 
+def _ratio(text: str) -> float:
+    """A positive finite dimensionless number (a damping ratio)."""
+    v = _number(text, 0.0, math.inf)
+    if not v > 0:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text}")
+    return v
+
+
+def _duration(text: str) -> float:
+    """A positive time: '100' (s), '100 s', '60 min', '1.5h'."""
+    expected = f"expected a positive time such as '100 s' or '60 min', got {text!r}"
+    try:
+        v = float(text)
+    except ValueError:
+        if "," in text:
+            raise argparse.ArgumentTypeError(expected) from None
+        try:
+            return _times(text, "time")[0]
+        except RinscovError:
+            raise argparse.ArgumentTypeError(expected) from None
+    if not math.isfinite(v) or not v > 0:
+        raise argparse.ArgumentTypeError(expected)
+    return v
+
+
 def _seed(text: str) -> int:
     return _number(text, 0, 2**63 - 1, integer=True)
 
@@ -420,6 +445,15 @@ def cmd_modes(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_loops(args: argparse.Namespace) -> int:
+    """``rinscov loops``: the damped horizontal loops
+    (:func:`rinscov.cli.loops.run`); ``args`` are the parsed arguments;
+    returns the exit status.
+    """
+    from .loops import run
+    return run(args)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``argparse`` parser of the ``rinscov`` command, one sub-command per
     ``cmd_*`` function (each sub-parser sets ``func``).
@@ -522,6 +556,24 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("target", nargs="?", default=None, help="scenario file (optional)")
     s.add_argument("--lat", type=_latitude, default=45.0, help="latitude, deg (default 45)")
     s.set_defaults(func=cmd_modes)
+
+    s = sub.add_parser("loops", help="damped horizontal (Schuler) loops: poles, damping, steady errors, Bode")
+    s.add_argument("scenario", nargs="?", default=None,
+                   help="scenario file: its latitude, height and damping designs (default: latitude 30.5 deg, "
+                        "the default designs)")
+    s.add_argument("--mode", default="all", choices=["undamped", "internal", "external", "all"],
+                   help="horizontal mode(s) to analyse (default all)")
+    s.add_argument("--damping", type=_ratio, metavar="Z",
+                   help="damping ratio of the internal and external designs (default 0.5)")
+    s.add_argument("--lag-time", type=_duration, metavar="T",
+                   help="lag time tau2 of the internal network, e.g. '100 s' (bare number: s; default 100 s)")
+    s.add_argument("--period", type=_duration, metavar="P",
+                   help="natural period of the external loop, e.g. '60 min' (bare number: s; "
+                        "default the Schuler period)")
+    s.add_argument("--latitude", type=_latitude, metavar="L",
+                   help="latitude, deg (default 30.5, or the scenario's)")
+    s.add_argument("--plot", metavar="FILE.png", help="also write the Bode plot and step responses (PNG)")
+    s.set_defaults(func=cmd_loops)
     return p
 
 
