@@ -85,7 +85,11 @@ sums of the specific-force error ``g phi + b - k1 D`` and of the tilt rate
 velocity ``v_t`` (for internal damping the network as mechanised,
 ``dz/dt = (dv - z) / tau2``, ``v_t = (tau1/tau2) dv + (1 - tau1/tau2) z``),
 joined by signal name with ``control.interconnect``.  The tests compare the
-two at several frequencies.
+two at several frequencies.  The states are scaled to one size (all m/s):
+``dv``, ``sqrt(g R) phi`` and ``w_s dr``, so that the undamped loop matrix is
+``[[0, w_s], [-w_s, 0]]`` rather than ``[[0, g], [-1/R, 0]]``, whose entries
+differ by ``g R ~ 6e7`` and whose matrix exponential (time responses) would
+lose that factor in relative accuracy.
 """
 import math
 from dataclasses import dataclass
@@ -248,9 +252,10 @@ def _static(name: str, inputs: list[str], output: str, gains: list[float]) -> An
                       inputs=inputs, outputs=[output], name=name)
 
 
-def _integrator(name: str, inp: str, out: str) -> Any:
+def _integrator(name: str, inp: str, out: str, scale: float = 1.0) -> Any:
+    """``out = inp / s`` with the state ``scale * out`` (see :func:`interconnection`)."""
     import control
-    return control.ss([[0.0]], [[1.0]], [[1.0]], [[0.0]], inputs=[inp], outputs=[out], name=name)
+    return control.ss([[0.0]], [[scale]], [[1.0 / scale]], [[0.0]], inputs=[inp], outputs=[out], name=name)
 
 
 def interconnection(mode: str, navigation: Navigation, omega_s: float, g: float,
@@ -277,7 +282,7 @@ def interconnection(mode: str, navigation: Navigation, omega_s: float, g: float,
     import control
     p = loop_parameters(mode, navigation, omega_s, g)
     R = p["R"]
-    blocks = [_integrator("velocity", "dv_rate", "dv"), _integrator("tilt", "phi_rate", "phi"),
+    blocks = [_integrator("velocity", "dv_rate", "dv"), _integrator("tilt", "phi_rate", "phi", g / omega_s),
               _static("torque", ["v_t", "gyro_drift"], "phi_rate", [-1.0 / R, -1.0])]
     inputs = ["accel_bias", "gyro_drift"]
     if mode == "external":
@@ -296,7 +301,7 @@ def interconnection(mode: str, navigation: Navigation, omega_s: float, g: float,
             blocks.append(_static("transport_velocity", ["dv"], "v_t", [1.0]))
     outs = ["velocity", "tilt"]
     if position:
-        blocks.append(_integrator("position", "dv", "dr"))
+        blocks.append(_integrator("position", "dv", "dr", omega_s))
         outs.append("position")
     return control.interconnect(blocks, inplist=inputs, outlist=[_SIGNAL[o] for o in outs],
                                 inputs=inputs, outputs=outs)
