@@ -92,3 +92,52 @@ def test_scheduler_without_dask_names_the_extra(monkeypatch, capsys):
                  "--scheduler", "tcp://localhost:8786"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--scheduler" in err[0] and "rinscov[cluster]" in err[0]
+
+
+# ------------------------------------------------------------ loops
+def test_loops_defaults_print_every_mode_with_units(capsys):
+    """Without a scenario: latitude 30.5 deg and the default designs (zeta 0.5,
+    tau2 100 s, external at the Schuler period); steady errors of
+    rinscov/linear/loops.py: 1 ug -> tilt -b/g = -0.2065 arcsec, 0.01 deg/h ->
+    -R eps = -0.3087 m/s (R = 6367.7 km), position growing at 1111 m/h."""
+    assert main(["loops"]) == 0
+    out = capsys.readouterr().out
+    assert "latitude 30.5 deg" in out
+    for head in ("pole (rad/s)", "damping ratio", "natural period (min)", "time constant (min)",
+                 "tilt (arcsec)", "velocity (m/s)", "position (m)", "position rate (m/h)"):
+        assert head in out
+    poles = out.split("\n\n")[1]
+    rows = {ln.split()[0]: ln for ln in poles.splitlines() if ln.split()[:1] in (["undamped"], ["internal"],
+                                                                                ["external"])}
+    assert set(rows) == {"undamped", "internal", "external"}
+    assert "84.44" in rows["undamped"] and "0.0000" in rows["undamped"]
+    assert "0.5000" in rows["internal"] and "0.5000" in rows["external"]
+    assert out.count("-0.2065") == 3          # accel-bias tilt, one row per mode
+    assert out.count("-0.3087") == 3 and out.count("-1111") == 3
+    assert "(the log is not used in this mode)" in out
+
+
+def test_loops_options_change_the_designs(capsys):
+    """--period 60 min: external natural period 60 min, k2 = 1 - (84.44/60)^2 < 0;
+    the log error then leaves a velocity error -k2/(1-k2) r (loops docstring)."""
+    assert main(["loops", "--mode", "external", "--damping", "0.7", "--period", "60 min", "--latitude", "45"]) == 0
+    out = capsys.readouterr().out
+    assert "internal" not in out.split("\n\n")[1]
+    assert "natural period 60.00 min" in out and "damping ratio 0.7" in out
+    import math
+
+    from rinscov.damping import schuler_frequency
+    ws = schuler_frequency(math.radians(45.0))
+    k2 = 1 - (2 * math.pi / 3600.0 / ws) ** 2
+    row = [ln for ln in out.splitlines() if "log error 0.1 m/s" in ln][0]
+    assert f"{-k2 / (1 - k2) * 0.1:.4g}" in row
+
+
+def test_loops_scenario_and_plot(tmp_path, capsys):
+    png = tmp_path / "loops.png"
+    assert main(["loops", model("scenarios", "paper_joint.toml"), "--plot", str(png)]) == 0
+    out = capsys.readouterr().out
+    assert "scenario" in out and f"written: {png}" in out
+    data = png.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 20000
+    assert [p.name for p in tmp_path.iterdir()] == ["loops.png"]      # no temporary file left

@@ -18,7 +18,7 @@ PARAMETER_MODULES = [
         "modulation.claims", "modulation.table", "modulation.dwells",
         "linear.errormodel", "linear.propagate", "linear.budget", "scenario",
         "design.solver", "design.dwells", "design.fusion", "design.position", "linear.modes",
-        "linear.outputfusion", "linear.kalman", "simulation", "io.units", "io.modelfiles",
+        "linear.outputfusion", "linear.kalman", "linear.loops", "simulation", "io.units", "io.modelfiles",
         "io.scenariofiles", "io.tables", "io.builtin", "gate", "symbolic", "checks", "errors",
     )
 ]

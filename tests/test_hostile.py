@@ -442,6 +442,30 @@ OPTIONS += [
     ("integrals-imu-wrong-kind", ["integrals", SIX, "--imu", JOINT], JOINT, (r"--imu", r"\[imu\]"), False),
     ("design-min-dwell-negative", ["design", "dwell", SIX, "--min-dwell", "-1"], "--min-dwell", (EXPECTED,), False),
     ("design-min-dwell-nan", ["design", "dwell", SIX, "--min-dwell", "nan"], "--min-dwell", (EXPECTED,), False),
+    ("loops-damping-negative", ["loops", "--damping", "-0.5"], "--damping", (EXPECTED,), False),
+    ("loops-damping-0", ["loops", "--damping", "0"], "--damping", (EXPECTED,), False),
+    ("loops-damping-nan", ["loops", "--damping", "nan"], "--damping", (EXPECTED,), False),
+    ("loops-damping-internal-2", ["loops", "--mode", "internal", "--damping", "2"], "--damping",
+     (r"below 1\.5",), False),
+    ("loops-damping-undamped", ["loops", "--mode", "undamped", "--damping", "0.5"], "--damping",
+     (r"--mode internal",), False),
+    ("loops-lag-time-no-design", ["loops", "--lag-time", "1000 s"], "--lag-time",
+     (r"no network", r"largest lag time"), False),
+    ("loops-lag-time-no-design-with-damping", ["loops", "--mode", "internal", "--damping", "1.4",
+                                               "--lag-time", "150"], "--lag-time", (r"largest lag time",), False),
+    ("loops-lag-time-external-mode", ["loops", "--mode", "external", "--lag-time", "100 s"], "--lag-time",
+     (r"--mode internal",), False),
+    ("loops-lag-time-negative", ["loops", "--lag-time=-100"], "--lag-time", (EXPECTED,), False),
+    ("loops-lag-time-angle", ["loops", "--lag-time", "5 deg"], "--lag-time", (EXPECTED,), False),
+    ("loops-period-zero", ["loops", "--period", "0"], "--period", (EXPECTED,), False),
+    ("loops-period-list", ["loops", "--period", "60 min,70 min"], "--period", (EXPECTED,), False),
+    ("loops-period-internal-mode", ["loops", "--mode", "internal", "--period", "60 min"], "--period",
+     (r"--mode external",), False),
+    ("loops-mode-nonsense", ["loops", "--mode", "damped"], "--mode", (r"undamped", r"internal", r"external"), False),
+    ("loops-latitude-90", ["loops", "--latitude", "90"], "--latitude", (EXPECTED,), False),
+    ("loops-latitude-nan", ["loops", "--latitude", "nan"], "--latitude", (EXPECTED,), False),
+    ("loops-plot-extension", ["loops", "--plot", "loops.pdf"], "--plot", (r"\.png",), False),
+    ("loops-scheme-not-scenario", ["loops", SIX], SIX, (EXPECTED,), False),
 ]
 
 
@@ -503,7 +527,8 @@ def test_simulate_output_into_read_only_directory_fails_before_the_run(tmp_path)
     (["propagate", PJ, "--quiet", "--csv", "{tmp}/missing/p.csv"], True),
     (["kalman", FIXES, "--quiet", "--csv", "{tmp}/missing/k.csv"], True),
     (["check", SIX, "--junit", "{tmp}/missing/gate.xml"], False),
-], ids=["propagate-csv", "kalman-csv", "check-junit"])
+    (["loops", "--plot", "{tmp}/missing/loops.png"], False),
+], ids=["propagate-csv", "kalman-csv", "check-junit", "loops-plot"])
 def test_outputs_into_missing_directory_are_refused(argv, sub, tmp_path, capsys):
     argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
     out = argv[-1]

@@ -56,8 +56,12 @@ def setup(args: argparse.Namespace) -> LoopSetup:
     nav = Navigation()
     lat, h, label = math.radians(DEFAULT_LATITUDE), 0.0, "defaults"
     if args.scenario is not None:
-        from ..io.scenariofiles import load_scenario
-        sc = load_scenario(args.scenario)
+        from ..io import kind_name, load
+        from ..scenario import Scenario
+        sc = load(args.scenario)
+        if not isinstance(sc, Scenario):
+            raise LoopsOptionError(f"'loops' expects a scenario file (or none), not [{kind_name(sc)}]",
+                                   file=args.scenario)
         nav, lat, h, label = sc.navigation, float(sc.latitude), float(sc.height), f"scenario {sc.name!r}"
     if args.latitude is not None:
         if not abs(args.latitude) < 90.0:

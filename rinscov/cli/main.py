@@ -72,7 +72,7 @@ def _positive(unit: str) -> Callable[[str], float]:
 
 def _ratio(text: str) -> float:
     """A positive finite dimensionless number (a damping ratio)."""
-    v = _number(text, 0.0, math.inf)
+    v = _number(text)
     if not v > 0:
         raise argparse.ArgumentTypeError(f"expected a positive number, got {text}")
     return v
