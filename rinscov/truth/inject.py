@@ -37,6 +37,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..aids import VelocityLog
 from ..checks import FloatArray
 from ..imu import ImuErrors, SensorErrors
 from .config import TruthConfig, TruthConfigError
@@ -138,6 +139,17 @@ def draw_sensor(se: SensorErrors, rng: np.random.Generator, draw: str = "normal"
     return replace(se, bias=d(se.bias), scale=d(se.scale), asym=d(se.asym), misalignment=mis)
 
 
+def draw_log(log: VelocityLog, rng: np.random.Generator, draw: str = "normal") -> VelocityLog:
+    """A random realisation of a log's constants (scale, misalignment, bias),
+    as :func:`draw_sensor` does for an IMU; the current and the noise are kept
+    (they are random processes of the run)."""
+    if draw not in ("normal", "sign"):
+        raise TruthConfigError(f"draw must be 'normal' or 'sign', got {draw!r}")
+    z = rng.standard_normal(7) if draw == "normal" else rng.choice((-1.0, 1.0), size=7)
+    c = log.constants * z
+    return replace(log, scale=float(c[0]), misalignment=c[1:4], bias=c[4:7])
+
+
 def draw_errors(imu: ImuErrors, rng: np.random.Generator, draw: str = "normal") -> ImuErrors:
     """Random realisation of an IMU set (see :func:`draw_sensor`)."""
     return replace(imu, gyro=draw_sensor(imu.gyro, rng, draw), accel=draw_sensor(imu.accel, rng, draw))
@@ -148,5 +160,5 @@ def parameter_vector(imu: ImuErrors) -> FloatArray:
     return np.concatenate([imu.gyro.deterministic, imu.accel.deterministic])
 
 
-__all__ = ["ErrorArrays", "NoiseStreams", "active_imus", "draw_errors", "draw_sensor", "error_arrays",
+__all__ = ["ErrorArrays", "NoiseStreams", "active_imus", "draw_errors", "draw_log", "draw_sensor", "error_arrays",
            "parameter_vector", "root_seed", "SensorErrors"]

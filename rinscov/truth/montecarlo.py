@@ -1,7 +1,7 @@
 """Monte Carlo over the sensor errors: N truth runs, in parallel.
 
-Run ``r`` draws every constant error term of every IMU from the IMU set's
-value used as a sigma (``draw="normal"``: value * N(0, 1), random sign and
+Run ``r`` draws every constant error term of every IMU (then of the
+velocity log, if any) from the set's value used as a sigma (``draw="normal"``: value * N(0, 1), random sign and
 size) or as a magnitude with a random sign (``draw="sign"``), keeps the
 noise terms of the set, and runs :func:`rinscov.truth.simulate`.
 
@@ -37,7 +37,7 @@ import numpy as np
 
 from ..checks import FloatArray
 from .config import TruthConfig, TruthConfigError
-from .inject import draw_errors, parameter_vector
+from .inject import draw_errors, draw_log, parameter_vector
 from .results import MonteCarloResult, run_metadata
 from .simulate import simulate
 
@@ -50,7 +50,8 @@ def run_one(config: TruthConfig, run_seed: np.random.SeedSequence, draw: str = "
     param_ss, noise_ss = run_seed.spawn(2)
     rng = np.random.Generator(np.random.PCG64(param_ss))
     imus = tuple(draw_errors(i, rng, draw) for i in config.imus)
-    res = simulate(config.replace(imus=imus), _seed_sequence=noise_ss)
+    log = draw_log(config.log, rng, draw) if config.log is not None else None      # after the IMUs' draws
+    res = simulate(config.replace(imus=imus, log=log), _seed_sequence=noise_ss)
     return res.states, np.stack([parameter_vector(i) for i in imus]), res.time
 
 
