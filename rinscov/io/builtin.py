@@ -1,7 +1,7 @@
 """The built-in model files shipped inside the package (``rinscov/models``).
 
-The IMU error sets, schemes, schedules and scenarios of the paper live in
-the package, so that an installed rinscov (wheel or sdist) has them; the
+The IMU error sets, schemes, schedules and scenarios of the paper, and
+the velocity logs (``aids/``: an EM log and a DVL), live in the package, so that an installed rinscov (wheel or sdist) has them; the
 repository's top-level ``models/`` is a link to the same folder, the one
 copy users see.  ``rinscov models list`` shows them, ``rinscov models copy
 DIR`` copies them out as a starting point for a user's own files (scenario
@@ -32,7 +32,7 @@ PAPER_SCENARIOS = {
 """The paper's scenarios, one table for every user: ``key: (section, label,
 file in scenarios/)`` (sections 2.2 and 4.1 of the paper)."""
 
-FOLDERS = ("imu", "schemes", "scenarios")
+FOLDERS = ("imu", "aids", "schemes", "scenarios")
 
 
 def models_dir() -> Path:
@@ -56,7 +56,7 @@ def path(*parts: str) -> str:
     Parameters
     ----------
     *parts : str
-        Folder (``imu``, ``schemes``, ``scenarios``) and file name.
+        Folder (``imu``, ``aids``, ``schemes``, ``scenarios``) and file name.
     """
     p = models_dir().joinpath(*parts)
     if not p.is_file():
@@ -68,7 +68,7 @@ def listing() -> list[tuple[str, str, str]]:
     """Every built-in model as ``(relative path, kind, name)``, sorted.
 
     ``kind`` is the file's top table (``imu``, ``scheme``, ``schedule``,
-    ``scenario``) and ``name`` its ``name`` key.
+    ``scenario``, ``log``) and ``name`` its ``name`` key.
     """
     root = models_dir()
     out = []
@@ -87,7 +87,8 @@ def copy_to(dest: str | os.PathLike[str], overwrite: bool = False) -> list[str]:
     Parameters
     ----------
     dest : str or path-like
-        Target folder; it receives ``imu/``, ``schemes/`` and ``scenarios/``.
+        Target folder; it receives ``imu/``, ``schemes/``, ``scenarios/``
+        and ``aids/``.
     overwrite : bool
         Replace files that exist already; by default an existing file is an
         error and nothing is copied.

@@ -20,7 +20,8 @@ MAX_FILE_BYTES = 1 << 20
 """Largest model file read (1 MiB; the built-in ones are a few kB)."""
 MAX_DEPTH = 12
 """Deepest nesting of tables and arrays accepted in a model file."""
-TOP_TABLES = ("imu", "scheme", "schedule", "scenario")
+TOP_TABLES = ("imu", "scheme", "schedule", "scenario", "log")
+"""The kinds of model file, each named by its one top table."""
 
 
 class ModelFileError(RinscovError):
@@ -109,7 +110,7 @@ def kind_of_data(data: dict[str, Any], path: str | os.PathLike[str]) -> str:
     """
     kinds = [k for k in TOP_TABLES if k in data]
     if len(kinds) != 1:
-        raise ModelFileError(f"expected exactly one of the tables [imu], [scheme], [schedule], [scenario]; "
+        raise ModelFileError(f"expected exactly one of the tables {', '.join('[' + k + ']' for k in TOP_TABLES)}; "
                              f"found {', '.join('[' + k + ']' for k in kinds) or 'none'}", file=path)
     if not isinstance(data[kinds[0]], dict):
         raise ModelFileError(f"{kinds[0]}: expected a table [{kinds[0]}], got {type(data[kinds[0]]).__name__}",
@@ -118,8 +119,8 @@ def kind_of_data(data: dict[str, Any], path: str | os.PathLike[str]) -> str:
 
 
 def kind_of(path: str | os.PathLike[str]) -> str:
-    """``"imu"``, ``"scheme"``, ``"schedule"`` or ``"scenario"``: the kind of
-    the model file ``path`` (reads it; see :func:`kind_of_data`).
+    """``"imu"``, ``"scheme"``, ``"schedule"``, ``"scenario"`` or ``"log"``: the
+    kind of the model file ``path`` (reads it; see :func:`kind_of_data`).
 
     Parameters
     ----------

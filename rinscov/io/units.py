@@ -1,7 +1,8 @@
 """Quantities with units in model files, turned into SI floats (pint inside).
 
 Model files write ``"0.001 deg/h"``, ``"0.0005 deg/sqrt(h)"``, ``"10 ug"``,
-``"3 arcsec"``, ``"2 ppm"``, ``"3 deg/s"``, ``"60 s"``.  In these files ``g``
+``"3 arcsec"``, ``"2 ppm"``, ``"0.5 %"``, ``"3 deg/s"``, ``"60 s"``, ``"0.3 kn"``,
+``"0.05 m/s/sqrt(Hz)"``.  In these files ``g``
 is standard gravity (9.80665 m/s^2), never the gram: ``ug`` is micro-g.
 Each key names the *kind* of quantity it expects; a quantity of another kind
 (deg/h where deg/sqrt(h) is expected, arcsec where ppm is expected) is an
@@ -39,6 +40,7 @@ KINDS = {
     "arw_accel": ("[length]/[time]**2.5", 0, "an acceleration random walk", "0.1 ug/sqrt(h)"),
     "length": ("[length]", 0, "a length", "100 m"),
     "speed": ("[length]/[time]", 0, "a speed", "10 kn"),
+    "speed_noise": ("[length]/[time]**0.5", 0, "a velocity white-noise density", "0.05 m/s/sqrt(Hz)"),
 }
 
 
