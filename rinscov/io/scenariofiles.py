@@ -58,15 +58,46 @@ Layout (every quantity a string with its unit; unknown keys are errors)::
     [aiding.filter.initial]   # initial 1-sigma the filter assumes (keys of [initial])
     attitude = "20 arcsec"
 
+    [navigation]           # optional; undamped by default
+    horizontal = "external"          # one mode from t = 0: undamped, internal or external
+
+    [[navigation.phases]]  # or a timeline of modes (instead of horizontal): first start 0,
+    start = "0 h"          # strictly increasing, all before the end of the run
+    horizontal = "undamped"
+    [[navigation.phases]]
+    start = "2 h"
+    horizontal = "external"
+
+    [navigation.internal]  # lead-network design (rinscov.damping.InternalNetwork)
+    damping = 0.5          # damping ratio of the complex pair
+    lag_time = "100 s"     # tau2 of (1 + s tau1) / (1 + s tau2)
+
+    [navigation.external]  # reference-velocity damping (rinscov.damping.ExternalDamping)
+    damping = 0.5          # damping ratio
+    period = "84.4 min"    # natural period (default: the Schuler period of the place)
+
+    [aids.log]             # the velocity log / DVL: the reference of external damping
+    file = "../aids/em_log.toml"
+
 A measurement table may also be an array of tables (``[[aiding.position]]``)
 when one kind comes with several patterns.
 
+A ``[navigation]`` table names its mode (``horizontal`` or
+``[[navigation.phases]]``, not both); external damping needs ``[aids.log]``;
+a given ``[navigation.internal]`` design must exist at the scenario's
+latitude (its lag time has an upper bound, see :mod:`rinscov.damping`).
+
 Referenced files are resolved relative to the scenario file and loaded with
-:func:`rinscov.io.modelfiles.load_imu`, ``load_scheme`` and ``load_schedule``.
+:func:`rinscov.io.modelfiles.load_imu`, ``load_scheme``, ``load_schedule``
+and :func:`rinscov.io.aidfiles.load_log`.
 """
+import dataclasses
 import os
 from typing import Any
 
+from ..aids import VelocityLog
+from ..damping import DampingPhase, ExternalDamping, InternalNetwork, Navigation
+from ..errors import RinscovError
 from ..scenario import (
     AIDING_KINDS,
     Aiding,
@@ -77,6 +108,7 @@ from ..scenario import (
     VehicleMotion,
     VerticalChannel,
 )
+from .aidfiles import load_log
 from .modelfiles import load_imu, load_schedule, load_scheme
 from .tables import ModelFileError, at, build, check_keys, read_toml, reference, string
 from .units import parse, parse_vector
@@ -92,6 +124,12 @@ _AIDING = AIDING_KINDS + ("filter",)
 _MEASUREMENT = ("sigma", "interval", "start", "end", "filter_sigma")
 _SIGMA_KIND = {"position": "length", "depth": "length", "zero_velocity": "speed"}
 _FILTER = ("imu", "imus", "sigma_scale", "ignores", "initial")
+_TOP = ("scenario", "vehicle", "vertical", "initial", "aiding", "navigation", "aids")
+_NAVIGATION = ("horizontal", "phases", "internal", "external")
+_PHASE = ("start", "horizontal")
+_DESIGNS = {"internal": (InternalNetwork, {"damping": "ratio", "lag_time": "time"}),
+            "external": (ExternalDamping, {"damping": "ratio", "period": "time"})}
+_DURATION = next(f.default for f in dataclasses.fields(Scenario) if f.name == "duration")
 
 
 def load_scenario(path: str | os.PathLike[str], data: dict[str, Any] | None = None) -> Scenario:
@@ -103,7 +141,7 @@ def load_scenario(path: str | os.PathLike[str], data: dict[str, Any] | None = No
     data : dict or None, its parsed TOML when already read
     """
     data = read_toml(path) if data is None else data
-    check_keys(data, ("scenario", "vehicle", "vertical", "initial", "aiding"), str(path), required=("scenario",))
+    check_keys(data, _TOP, str(path), required=("scenario",))
     head = data["scenario"]
     w = f"{path}: scenario"
     check_keys(head, _HEAD, w, required=("name",))
@@ -164,7 +202,77 @@ def load_scenario(path: str | os.PathLike[str], data: dict[str, Any] | None = No
     if "aiding" in data:
         kw["aiding"] = _aiding(path, data["aiding"], kw.get("vertical", VerticalChannel()),
                                kw.get("vehicle", VehicleMotion()))
-    return build(Scenario, kw, w)
+    log_key = f"{path}: aids.log"
+    if "aids" in data:
+        kw["log"] = _aids(path, data["aids"])
+    if "navigation" not in data:
+        return build(Scenario, kw, w)
+    nav, phase_keys = _navigation(path, data["navigation"])
+    kw["navigation"] = nav
+    external = [k for p, k in zip(nav.phases, phase_keys) if p.horizontal == "external"]
+    if external and "log" not in kw:
+        raise ModelFileError(f"{external[0]}.horizontal: external damping needs a velocity log as its "
+                             "reference; give one in [aids.log] file = \"...\"")
+    duration = kw.get("duration", _DURATION)
+    late = [k for p, k in zip(nav.phases, phase_keys) if p.start >= duration]
+    wn = f"{path}: navigation"
+    keys = {"navigation": f"{late[0]}.start" if late else f"{wn}.phases", "log": log_key,
+            "lag_time": f"{wn}.internal.lag_time"}
+    sc = build(Scenario, kw, w, keys)
+    if "internal" in data["navigation"]:
+        try:                    # a stated design must exist, used or not (its lag time is bounded)
+            sc.navigation.internal.design(sc.omega_s)
+        except RinscovError as exc:
+            raise ModelFileError(f"{wn}.internal.{exc.key or 'lag_time'}: {exc.message}") from None
+    return sc
+
+
+def _aids(path: str | os.PathLike[str], tab: dict[str, Any]) -> VelocityLog:
+    """The velocity log named by ``[aids.log] file = "..."``."""
+    wa = f"{path}: aids"
+    check_keys(tab, ("log",), wa, required=("log",))
+    check_keys(tab["log"], ("file",), f"{wa}.log", required=("file",))
+    return load_log(*reference(path, tab["log"]["file"], f"{wa}.log.file", "log"))
+
+
+def _navigation(path: str | os.PathLike[str], tab: dict[str, Any]) -> tuple[Navigation, list[str]]:
+    """The :class:`~rinscov.damping.Navigation` of the ``[navigation]`` table,
+    and the ``"FILE: table"`` of each phase (for later messages)."""
+    wn = f"{path}: navigation"
+    check_keys(tab, _NAVIGATION, wn)
+    if ("horizontal" in tab) == ("phases" in tab):
+        raise ModelFileError(f"{wn}: give exactly one of horizontal = \"undamped\" | \"internal\" | "
+                             "\"external\" (one mode from t = 0) or [[navigation.phases]] tables (a timeline)"
+                             + ("" if "horizontal" not in tab else ", not both"))
+    if "horizontal" in tab:
+        phases = [build(DampingPhase, {"start": 0.0, "horizontal": string(tab, "horizontal", wn)}, wn)]
+        phase_keys = [wn]
+    else:
+        items = tab["phases"]
+        if not isinstance(items, list) or not items:
+            raise ModelFileError(f"{wn}.phases: expected one or more [[navigation.phases]] tables, "
+                                 f"got {items!r:.40}")
+        phases, phase_keys = [], []
+        for i, item in enumerate(items):
+            wp = f"{wn}.phases[{i + 1}]"
+            check_keys(item, _PHASE, wp, required=_PHASE)
+            pk = {"start": at(parse, item["start"], "time", f"{wp}.start"),
+                  "horizontal": string(item, "horizontal", wp)}
+            phases.append(build(DampingPhase, pk, wp))
+            phase_keys.append(wp)
+    kw: dict[str, Any] = {"phases": tuple(phases)}
+    for name, (cls, fields) in _DESIGNS.items():
+        if name not in tab:
+            continue
+        wd = f"{wn}.{name}"
+        check_keys(tab[name], fields, wd)
+        dk = {k: at(parse, v, fields[k], f"{wd}.{k}") for k, v in tab[name].items()}
+        for k, v in dk.items():
+            if not v > 0:
+                raise ModelFileError(f"{wd}.{k}: expected a positive {'damping ratio' if k == 'damping' else 'time'}"
+                                     f", got {tab[name][k]!r}")
+        kw[name] = build(cls, dk, wd)
+    return build(Navigation, kw, wn), phase_keys
 
 
 def _aiding(path: str | os.PathLike[str], tab: dict[str, Any], vertical: VerticalChannel,

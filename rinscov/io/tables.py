@@ -8,7 +8,7 @@ reading); the text must be UTF-8; nesting is bounded.  Every problem is a
 import os
 import stat
 import tomllib
-from collections.abc import Callable, Collection, Iterable
+from collections.abc import Callable, Collection, Iterable, Mapping
 from pathlib import Path
 from typing import Any, TypeVar, overload
 
@@ -198,9 +198,10 @@ def at(fn: Callable[..., T], *args: Any) -> T:
         raise ModelFileError(str(exc)) from None
 
 
-def build(cls: type[T], kw: dict[str, Any], where: str) -> T:
+def build(cls: type[T], kw: dict[str, Any], where: str, keys: Mapping[str, str] | None = None) -> T:
     """``cls(**kw)`` for a dataclass read from a file; an error that names a
-    field (:attr:`RinscovError.key`) is reported at that key of ``where``.
+    field (:attr:`RinscovError.key`) is reported at that key of ``where``,
+    or where ``keys`` says the file gives that field.
 
     Parameters
     ----------
@@ -210,10 +211,15 @@ def build(cls: type[T], kw: dict[str, Any], where: str) -> T:
         Its fields, already parsed.
     where : str
         ``"FILE: table"`` the fields come from.
+    keys : mapping, optional
+        ``field: "FILE: key"`` for fields (or the keys of nested checks)
+        the file gives elsewhere than ``where.field``.
     """
     try:
         return cls(**kw)
     except RinscovError as exc:
+        if exc.key and keys and exc.key in keys:
+            raise ModelFileError(f"{keys[exc.key]}: {exc.message}") from None
         if exc.key:
             raise ModelFileError(f"{where}.{exc.key}: {exc.message}") from None
         raise ModelFileError(f"{where}: {exc}") from None
