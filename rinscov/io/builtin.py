@@ -1,9 +1,10 @@
 """The built-in model files shipped inside the package (``rinscov/models``).
 
 The IMU error sets, schemes, schedules and scenarios of the paper, and
-the velocity logs (``aids/``: an EM log and a DVL), live in the package, so that an installed rinscov (wheel or sdist) has them; the
-repository's top-level ``models/`` is a link to the same folder, the one
-copy users see.  ``rinscov models list`` shows them, ``rinscov models copy
+the velocity logs (``aids/``: an EM log and a DVL), live in the package,
+so that an installed rinscov (wheel or sdist) has them; the repository's
+top-level ``models/`` is a link to the same folder, the one copy users
+see.  ``rinscov models list`` shows them, ``rinscov models copy
 DIR`` copies them out as a starting point for a user's own files (scenario
 files name their IMU and scheme files relative to themselves, so the copy
 works as it is).
