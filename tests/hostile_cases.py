@@ -311,6 +311,9 @@ def absolutise(data, src):
             filt["imu"] = ab(filt["imu"])
         if isinstance(filt.get("imus"), list):
             filt["imus"] = [ab(x) for x in filt["imus"]]
+    log = data.get("aids", {}).get("log") if isinstance(data.get("aids"), dict) else None
+    if isinstance(log, dict) and "file" in log:
+        log["file"] = ab(log["file"])
     for m in data.get("member", []) if isinstance(data.get("member"), list) else []:
         if isinstance(m, dict) and "scheme" in m:
             m["scheme"] = ab(m["scheme"])

@@ -45,6 +45,8 @@ I1 = "imu/paper_imu1.toml"
 X = "schemes/six_position.toml"
 J = "schemes/joint_six_position.toml"
 E = "schemes/eight_position.toml"
+L = "aids/em_log.toml"
+DV = "aids/dvl.toml"
 
 SIX = model("schemes", "six_position.toml")
 JOINT = model("schemes", "joint_six_position.toml")
@@ -52,6 +54,7 @@ PJ = model("scenarios", "paper_joint.toml")
 FIXES = model("scenarios", "paper_joint_fixes.toml")
 IMU1 = model("imu", "paper_imu1.toml")
 IMU2 = model("imu", "paper_imu2.toml")
+EM_LOG = model("aids", "em_log.toml")
 
 ESTIMATE = (r"\bestimate", r"--allow-large")
 NO_FILE = (r"no such file|not found|does not exist|missing",)
@@ -270,7 +273,12 @@ _HEIGHT_UP = FileCase("height-1e9-2h", P, edits(setk("scenario.height", "1e9 m")
                                                 setk("scenario.duration", "2 h")), key="scenario.height")
 
 
-@pytest.mark.parametrize("case", [_PITCH, _HEIGHT, _HEIGHT_UP], ids=lambda c: c.id)
+_EXTERNAL_NO_LOG = FileCase("external-without-log-1h", S, edits(setk("navigation", {"horizontal": "external"}),
+                                                               setk("scenario.duration", "1 h")),
+                            key="navigation.horizontal")
+
+
+@pytest.mark.parametrize("case", [_PITCH, _HEIGHT, _HEIGHT_UP, _EXTERNAL_NO_LOG], ids=lambda c: c.id)
 def test_every_command_refuses_at_load_with_the_same_message(case, tmp_path, capsys):
     """pitch 95 deg: propagate accepted it while simulate refused it; height
     -1e7 m: propagate printed 1e200 m / NaN with exit 0.  validate,
@@ -375,6 +383,132 @@ STRUCTURE = [
 @pytest.mark.parametrize("case", STRUCTURE, ids=_ids(STRUCTURE))
 def test_validate_refuses_bad_structure(case, tmp_path, capsys):
     _validate_refuses(case, tmp_path, capsys)
+
+
+# ============================================================ velocity logs
+LOGS = [
+    FileCase("log-noise-as-speed", L, setk("log.noise", "0.05 m/s"), key="log.noise",
+             want=(r"sqrt\(Hz\)", r"\[length\] / \[time\] \*\* 0\.5", EXPECTED)),
+    FileCase("log-noise-per-sqrt-hour", L, setk("log.noise", "0.05 m/s/sqrt(h)"), key="log.noise"),
+    FileCase("log-noise-negative", L, setk("log.noise", "-0.05 m/s/sqrt(Hz)"), key="log.noise"),
+    FileCase("log-scale-angle", L, setk("log.scale", "0.5 deg"), key="log.scale",
+             want=(r"ratio|ppm|dimensionless", EXPECTED)),
+    FileCase("log-scale-as-factor", L, setk("log.scale", "1.005"), key="log.scale"),
+    FileCase("log-scale-bool", L, setk("log.scale", True), key="log.scale"),
+    FileCase("log-current-as-length", L, setk("log.current_sigma", "0.3 m"), key="log.current_sigma"),
+    FileCase("log-current-negative", L, setk("log.current_sigma", "-0.3 kn"), key="log.current_sigma"),
+    FileCase("log-current-time-zero", L, setk("log.current_time", "0 s"), key="log.current_time"),
+    FileCase("log-current-time-nan", L, setk("log.current_time", "nan h"), key="log.current_time"),
+    FileCase("log-bias-accel", L, setk("log.bias", "0.02 m/s**2"), key="log.bias"),
+    FileCase("log-bias-bare-number", L, setk("log.bias", 0.02), key="log.bias"),
+    FileCase("log-misalignment-10-deg", L, setk("log.misalignment", "10 deg"), key="log.misalignment"),
+    FileCase("log-misalignment-of-2", L, setk("log.misalignment", ["0 deg", "0 deg"]), key="log.misalignment"),
+    FileCase("log-measures-air", L, setk("log.measures", "air"), key="log.measures", want=(r"water", r"ground")),
+    FileCase("log-measures-missing", L, setk("log.measures", DELETE), key="measures"),
+    FileCase("log-ground-with-current", DV, setk("log.current_sigma", "0.3 kn"), key="log.current_sigma"),
+    FileCase("log-ground-with-current-time", DV, setk("log.current_time", "3 h"), key="log.current_time"),
+    FileCase("log-unknown-key", L, setk("log.lever_arm", "1 m"), key="lever_arm"),
+    FileCase("log-name-int", L, setk("log.name", 5), key="log.name"),
+    FileCase("log-extra-table", L, setk("gyro", {"bias": "1 deg/h"}), key="gyro"),
+]
+
+
+@pytest.mark.parametrize("case", LOGS, ids=_ids(LOGS))
+def test_validate_refuses_bad_log_files(case, tmp_path, capsys):
+    _validate_refuses(case, tmp_path, capsys)
+
+
+# ============================================================ damping and aids in scenarios
+def _nav(nav, log=True):
+    """An edit giving the sailing scenario (24 h) a [navigation] table, and the EM log in [aids.log]."""
+    fns = [setk("navigation", nav)]
+    if log:
+        fns.append(setk("aids", {"log": {"file": EM_LOG}}))
+    return edits(*fns)
+
+
+def _phases(*pairs):
+    return {"phases": [{"start": s, "horizontal": m} for s, m in pairs]}
+
+
+NAVIGATION = [
+    FileCase("external-without-log", S, _nav({"horizontal": "external"}, log=False), key="navigation.horizontal",
+             want=(r"\[aids\.log\]", EXPECTED)),
+    FileCase("external-phase-without-log", S, _nav(_phases(("0 h", "undamped"), ("2 h", "external")), log=False),
+             key="navigation.phases[2].horizontal", want=(r"\[aids\.log\]", EXPECTED)),
+    FileCase("phase-at-the-end", S, _nav(_phases(("0 h", "undamped"), ("24 h", "internal"))),
+             key="navigation.phases[2].start"),
+    FileCase("phase-after-the-end", S, _nav(_phases(("0 h", "undamped"), ("2 h", "external"), ("30 h", "internal"))),
+             key="navigation.phases[3].start"),
+    FileCase("phases-decreasing", S, _nav(_phases(("0 h", "undamped"), ("3 h", "internal"), ("2 h", "undamped"))),
+             key="navigation.phases", want=(r"increase",)),
+    FileCase("phases-repeated-start", S, _nav(_phases(("0 h", "undamped"), ("0 h", "internal"))),
+             key="navigation.phases", want=(r"increase",)),
+    FileCase("phases-first-not-zero", S, _nav(_phases(("1 h", "internal"))), key="navigation.phases",
+             want=(r"0 s", EXPECTED)),
+    FileCase("phase-start-negative", S, _nav(_phases(("-1 h", "internal"))), key="navigation.phases[1].start"),
+    FileCase("phase-start-metres", S, _nav(_phases(("0 m", "internal"))), key="navigation.phases[1].start"),
+    FileCase("phase-start-nan", S, _nav(_phases(("nan h", "internal"))), key="navigation.phases[1].start"),
+    FileCase("phase-mode-unknown", S, _nav(_phases(("0 h", "damped"))), key="navigation.phases[1].horizontal",
+             want=(r"undamped", r"internal", r"external")),
+    FileCase("phase-mode-int", S, _nav(_phases(("0 h", 1))), key="navigation.phases[1].horizontal"),
+    FileCase("phase-unknown-key", S, _nav({"phases": [{"start": "0 h", "horizontal": "internal", "end": "1 h"}]}),
+             key="end"),
+    FileCase("phases-int", S, _nav({"phases": 5}), key="navigation.phases"),
+    FileCase("phases-empty", S, _nav({"phases": []}), key="navigation.phases"),
+    FileCase("phase-int", S, _nav({"phases": [5]}), key="navigation.phases[1]"),
+    FileCase("phases-and-horizontal", S, _nav({"horizontal": "internal", **_phases(("0 h", "internal"))}),
+             key="navigation"),
+    FileCase("navigation-without-mode", S, _nav({"internal": {"damping": 0.5}}), key="navigation"),
+    FileCase("horizontal-unknown", S, _nav({"horizontal": "sideways"}), key="navigation.horizontal",
+             want=(r"undamped", r"internal", r"external")),
+    FileCase("lag-time-without-design", S, _nav({"horizontal": "internal", "internal": {"lag_time": "2000 s"}}),
+             key="navigation.internal.lag_time", want=(r"largest lag time", EXPECTED)),
+    FileCase("unused-lag-time-without-design", S,
+             _nav({"horizontal": "external", "internal": {"lag_time": "1 h"}}), key="navigation.internal.lag_time"),
+    FileCase("internal-damping-negative", S, _nav({"horizontal": "internal", "internal": {"damping": -0.5}}),
+             key="navigation.internal.damping"),
+    FileCase("internal-damping-2", S, _nav({"horizontal": "internal", "internal": {"damping": 2}}),
+             key="navigation.internal.damping"),
+    FileCase("internal-lag-time-bare", S, _nav({"horizontal": "internal", "internal": {"lag_time": 100}}),
+             key="navigation.internal.lag_time"),
+    FileCase("external-period-metres", S, _nav({"horizontal": "external", "external": {"period": "84.4 m"}}),
+             key="navigation.external.period"),
+    FileCase("external-period-zero", S, _nav({"horizontal": "external", "external": {"period": "0 min"}}),
+             key="navigation.external.period"),
+    FileCase("external-damping-inf", S, _nav({"horizontal": "external", "external": {"damping": float("inf")}}),
+             key="navigation.external.damping"),
+    FileCase("external-unknown-key", S, _nav({"horizontal": "external", "external": {"lag_time": "100 s"}}),
+             key="lag_time"),
+    FileCase("navigation-unknown-key", S, _nav({"horizontal": "internal", "vertical": "fixed"}), key="vertical"),
+    FileCase("navigation-int", S, setk("navigation", 5), key="navigation"),
+    FileCase("aids-log-missing-file", S, setk("aids", {"log": {"file": "/nonexistent/log.toml"}}),
+             key="aids.log.file", want=NO_FILE),
+    FileCase("aids-log-is-imu", S, setk("aids", {"log": {"file": IMU1}}), key="aids.log.file",
+             want=(r"\[log\]", EXPECTED)),
+    FileCase("aids-log-is-itself", S, setk("aids.log.file", _self), key="aids.log.file"),
+    FileCase("aids-log-is-dev-zero", S, setk("aids.log.file", "/dev/zero"), key="aids.log.file", sub=True),
+    FileCase("aids-log-is-directory", S, setk("aids.log.file", MODELS), key="aids.log.file"),
+    FileCase("aids-log-file-int", S, setk("aids.log.file", 5), key="aids.log.file"),
+    FileCase("aids-log-string", S, setk("aids", {"log": EM_LOG}), key="aids.log"),
+    FileCase("aids-log-unknown-key", S, setk("aids", {"log": {"file": EM_LOG, "lever_arm": "1 m"}}),
+             key="lever_arm"),
+    FileCase("aids-unknown", S, setk("aids", {"dvl": {"file": EM_LOG}}), key="dvl"),
+    FileCase("aids-empty", S, setk("aids", {}), key="aids"),
+]
+
+
+@pytest.mark.parametrize("case", NAVIGATION, ids=_ids(NAVIGATION))
+def test_validate_refuses_bad_damping_and_aids_sections(case, tmp_path, capsys):
+    _validate_refuses(case, tmp_path, capsys)
+
+
+def test_validate_accepts_a_damped_scenario_with_a_log(tmp_path, capsys):
+    path = FileCase("damped", S, _nav({**_phases(("0 h", "undamped"), ("1 h", "internal"), ("2 h", "external")),
+                                       "internal": {"damping": 0.7, "lag_time": "100 s"},
+                                       "external": {"damping": 0.5, "period": "84.4 min"}})).build(tmp_path)
+    o = run_main(["validate", path], capsys)
+    assert o.code == 0 and o.exc is None and "rinscov: error" not in o.err, describe(o)
 
 
 # ============================================================ validate: the good files, several files
@@ -573,9 +707,24 @@ def _mutate(d, draw):
         parent[k] = draw(st.sampled_from([[old], {"value": old}]))
 
 
+def _damped_sailing():
+    """The sailing scenario with a damping timeline, both designs and the EM log (parsed, absolute paths)."""
+    d = load_model(S)
+    d["navigation"] = {"phases": [{"start": "0 h", "horizontal": "undamped"},
+                                  {"start": "1 h", "horizontal": "internal"},
+                                  {"start": "2 h", "horizontal": "external"}],
+                       "internal": {"damping": 0.7, "lag_time": "100 s"},
+                       "external": {"damping": 0.5, "period": "84.4 min"}}
+    d["aids"] = {"log": {"file": EM_LOG}}
+    return d
+
+
 def _mutation_run(kind, data, tmp_path, capsys):
-    rel = data.draw(st.sampled_from(_files(kind)), label="file")
-    d = load_model(rel)
+    if kind == "damped-scenario":
+        d = _damped_sailing()
+    else:
+        rel = data.draw(st.sampled_from(_files(kind)), label="file")
+        d = load_model(rel)
     for _ in range(data.draw(st.integers(1, 3), label="mutations")):
         _mutate(d, data.draw)
     text = toml_dumps(d)
@@ -608,3 +757,15 @@ def test_mutated_scheme_files_validate_or_are_refused_in_one_line(data, tmp_path
 @given(data=st.data())
 def test_mutated_scenario_files_validate_or_are_refused_in_one_line(data, tmp_path, capsys):
     _mutation_run("scenarios", data, tmp_path, capsys)
+
+
+@_HYP
+@given(data=st.data())
+def test_mutated_log_files_validate_or_are_refused_in_one_line(data, tmp_path, capsys):
+    _mutation_run("aids", data, tmp_path, capsys)
+
+
+@_HYP
+@given(data=st.data())
+def test_mutated_damped_scenarios_validate_or_are_refused_in_one_line(data, tmp_path, capsys):
+    _mutation_run("damped-scenario", data, tmp_path, capsys)
