@@ -80,9 +80,16 @@ def test_installed_check_and_models(installed):
     py, exe, work, _ = installed
     out = _run([exe, "models", "list"], cwd=work).stdout
     assert "scenarios/paper_joint.toml" in out
+    assert "aids/em_log.toml" in out and "aids/dvl.toml" in out
     _run([exe, "models", "copy", "mine"], cwd=work)
+    copied = {os.path.relpath(p, os.path.join(work, "mine"))
+              for p in glob.glob(os.path.join(work, "mine", "*", "*.toml"))}
+    assert copied == {os.path.relpath(p, os.path.join(ROOT, "models"))
+                      for p in glob.glob(os.path.join(ROOT, "models", "*", "*.toml"))}
+    assert len([p for p in copied if p.startswith("aids" + os.sep)]) == 2     # em_log.toml, dvl.toml
     schemes = sorted(glob.glob(os.path.join(work, "mine", "schemes", "*.toml")))
     assert len(schemes) == len(glob.glob(os.path.join(ROOT, "models", "schemes", "*.toml")))
+    _run([exe, "validate", *sorted(glob.glob(os.path.join(work, "mine", "aids", "*.toml")))], cwd=work)
     r = _run([exe, "check", *schemes], cwd=work)
     assert " 0 failed" in r.stdout
     # the copied scenarios find their IMU and scheme files next to them
