@@ -147,6 +147,11 @@ def test_a_log_file_is_not_another_kind(tmp_path):
         load(p)
     with pytest.raises(ModelFileError, match=r"m\.toml: unknown key\(s\) imu; allowed: log"):
         load_log(p)
+    imu = write(tmp_path, '[imu]\nname = "i"\n', "i.toml")
+    with pytest.raises(ModelFileError, match=r"i\.toml: is a \[imu\] file, expected a \[log\] file"):
+        load_log(imu)
+    with pytest.raises(ModelFileError, match=r"em_log\.toml: is a \[log\] file, expected a \[scenario\] file"):
+        load_scenario(EM)
 
 
 # ====================================================================== scenario sections

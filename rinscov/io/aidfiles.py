@@ -26,7 +26,7 @@ from typing import Any, cast
 import numpy as np
 
 from ..aids import MEASURES, VelocityLog
-from .tables import ModelFileError, at, build, check_keys, read_toml, string
+from .tables import ModelFileError, at, build, check_keys, expect_kind, read_toml, string
 from .units import parse, parse_vector
 
 _VECTORS = {"misalignment": "angle", "bias": "speed", "noise": "speed_noise"}
@@ -46,6 +46,7 @@ def load_log(path: str | os.PathLike[str], data: dict[str, Any] | None = None) -
         ``path`` when omitted.
     """
     data = read_toml(path) if data is None else data
+    expect_kind(data, path, "log")
     check_keys(data, ("log",), str(path), required=("log",))
     head = data["log"]
     w = f"{path}: log"

@@ -110,7 +110,7 @@ from ..scenario import (
 )
 from .aidfiles import load_log
 from .modelfiles import load_imu, load_schedule, load_scheme
-from .tables import ModelFileError, at, build, check_keys, read_toml, reference, string
+from .tables import ModelFileError, at, build, check_keys, expect_kind, read_toml, reference, string
 from .units import parse, parse_vector
 
 _HEAD = ("name", "description", "imu", "imus", "scheme", "schedule", "policy", "latitude",
@@ -142,6 +142,7 @@ def load_scenario(path: str | os.PathLike[str], data: dict[str, Any] | None = No
     data : dict or None, its parsed TOML when already read
     """
     data = read_toml(path) if data is None else data
+    expect_kind(data, path, "scenario")
     check_keys(data, _TOP, str(path), required=("scenario",))
     head = data["scenario"]
     w = f"{path}: scenario"

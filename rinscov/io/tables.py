@@ -130,6 +130,26 @@ def kind_of(path: str | os.PathLike[str]) -> str:
     return kind_of_data(read_toml(path), path)
 
 
+def expect_kind(data: dict[str, Any], path: str | os.PathLike[str], expected: str) -> None:
+    """Raise when a parsed file that lacks the top table ``[expected]`` is a
+    model file of another kind (a clearer message than its unknown keys).
+
+    Parameters
+    ----------
+    data : dict
+        The parsed file.
+    path : str or path-like
+        The file, for the message.
+    expected : str
+        The kind wanted (one of :data:`TOP_TABLES`).
+    """
+    if expected in data:
+        return
+    other = [k for k in TOP_TABLES if k in data]
+    if other:
+        raise ModelFileError(f"is a [{other[0]}] file, expected a [{expected}] file", file=path)
+
+
 def check_keys(table: object, allowed: Collection[str], where: str, required: Iterable[str] = ()) -> None:
     """Raise unless ``table`` is a table with only ``allowed`` keys and every
     ``required`` one.
