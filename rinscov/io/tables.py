@@ -8,7 +8,7 @@ reading); the text must be UTF-8; nesting is bounded.  Every problem is a
 import os
 import stat
 import tomllib
-from collections.abc import Callable, Collection, Iterable
+from collections.abc import Callable, Collection, Iterable, Mapping
 from pathlib import Path
 from typing import Any, TypeVar, overload
 
@@ -20,7 +20,8 @@ MAX_FILE_BYTES = 1 << 20
 """Largest model file read (1 MiB; the built-in ones are a few kB)."""
 MAX_DEPTH = 12
 """Deepest nesting of tables and arrays accepted in a model file."""
-TOP_TABLES = ("imu", "scheme", "schedule", "scenario")
+TOP_TABLES = ("imu", "scheme", "schedule", "scenario", "log")
+"""The kinds of model file, each named by its one top table."""
 
 
 class ModelFileError(RinscovError):
@@ -109,7 +110,7 @@ def kind_of_data(data: dict[str, Any], path: str | os.PathLike[str]) -> str:
     """
     kinds = [k for k in TOP_TABLES if k in data]
     if len(kinds) != 1:
-        raise ModelFileError(f"expected exactly one of the tables [imu], [scheme], [schedule], [scenario]; "
+        raise ModelFileError(f"expected exactly one of the tables {', '.join('[' + k + ']' for k in TOP_TABLES)}; "
                              f"found {', '.join('[' + k + ']' for k in kinds) or 'none'}", file=path)
     if not isinstance(data[kinds[0]], dict):
         raise ModelFileError(f"{kinds[0]}: expected a table [{kinds[0]}], got {type(data[kinds[0]]).__name__}",
@@ -118,8 +119,8 @@ def kind_of_data(data: dict[str, Any], path: str | os.PathLike[str]) -> str:
 
 
 def kind_of(path: str | os.PathLike[str]) -> str:
-    """``"imu"``, ``"scheme"``, ``"schedule"`` or ``"scenario"``: the kind of
-    the model file ``path`` (reads it; see :func:`kind_of_data`).
+    """``"imu"``, ``"scheme"``, ``"schedule"``, ``"scenario"`` or ``"log"``: the
+    kind of the model file ``path`` (reads it; see :func:`kind_of_data`).
 
     Parameters
     ----------
@@ -127,6 +128,26 @@ def kind_of(path: str | os.PathLike[str]) -> str:
         A model file; it must hold exactly one of those top-level tables.
     """
     return kind_of_data(read_toml(path), path)
+
+
+def expect_kind(data: dict[str, Any], path: str | os.PathLike[str], expected: str) -> None:
+    """Raise when a parsed file that lacks the top table ``[expected]`` is a
+    model file of another kind (a clearer message than its unknown keys).
+
+    Parameters
+    ----------
+    data : dict
+        The parsed file.
+    path : str or path-like
+        The file, for the message.
+    expected : str
+        The kind wanted (one of :data:`TOP_TABLES`).
+    """
+    if expected in data:
+        return
+    other = [k for k in TOP_TABLES if k in data]
+    if other:
+        raise ModelFileError(f"is a [{other[0]}] file, expected a [{expected}] file", file=path)
 
 
 def check_keys(table: object, allowed: Collection[str], where: str, required: Iterable[str] = ()) -> None:
@@ -197,9 +218,10 @@ def at(fn: Callable[..., T], *args: Any) -> T:
         raise ModelFileError(str(exc)) from None
 
 
-def build(cls: type[T], kw: dict[str, Any], where: str) -> T:
+def build(cls: type[T], kw: dict[str, Any], where: str, keys: Mapping[str, str] | None = None) -> T:
     """``cls(**kw)`` for a dataclass read from a file; an error that names a
-    field (:attr:`RinscovError.key`) is reported at that key of ``where``.
+    field (:attr:`RinscovError.key`) is reported at that key of ``where``,
+    or where ``keys`` says the file gives that field.
 
     Parameters
     ----------
@@ -209,10 +231,15 @@ def build(cls: type[T], kw: dict[str, Any], where: str) -> T:
         Its fields, already parsed.
     where : str
         ``"FILE: table"`` the fields come from.
+    keys : mapping, optional
+        ``field: "FILE: key"`` for fields (or the keys of nested checks)
+        the file gives elsewhere than ``where.field``.
     """
     try:
         return cls(**kw)
     except RinscovError as exc:
+        if exc.key and keys and exc.key in keys:
+            raise ModelFileError(f"{keys[exc.key]}: {exc.message}") from None
         if exc.key:
             raise ModelFileError(f"{where}.{exc.key}: {exc.message}") from None
         raise ModelFileError(f"{where}: {exc}") from None
