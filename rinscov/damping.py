@@ -87,7 +87,7 @@ def _positive(obj: object, names: tuple[str, ...], what: str) -> None:
     for k in names:
         v = getattr(obj, k)
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not v > 0:
-            raise DampingError(f"{what} {k} must be a positive number, got {v!r}", key=k)
+            raise DampingError(f"{what}: {k} must be a positive number, got {v!r}", key=k)
         object.__setattr__(obj, k, float(v))
 
 
@@ -121,7 +121,8 @@ class InternalNetwork:
         t2_max = 1.0 / (3.0 * math.sqrt(3.0) * z * ws)
         if t2 > t2_max:
             raise DampingError(f"internal damping: no network with damping ratio {z:g} for lag_time "
-                               f"{t2:g} s; the largest lag time is {t2_max:.4g} s", key="lag_time")
+                               f"{t2:g} s; the largest lag time is {t2_max:.4g} s: give a lag_time at most that, "
+                               "or a smaller damping ratio", key="lag_time")
         # w**2 - 2 z t2 w**3 = ws**2: the root next to ws (below the cubic's maximum at 1/(3 z t2))
         roots = np.roots([-2.0 * z * t2, 1.0, 0.0, -ws * ws])
         real = np.sort(roots[np.abs(roots.imag) < 1e-9 * ws].real)

@@ -114,8 +114,8 @@ def check_files(paths: Iterable[str], lat_deg: float = 45.0) -> GateReport:
                                      c.tolerance, c.passed) for c in modulation.check_claims(s, lat=rep.lat)]
                 rows += joint_claims(obj, rep.lat, path=p)
             else:
-                raise ModelFileError(f"{p}: 'check' takes scheme or schedule files, this is an "
-                                     f"{kind_of(p)} file")
+                raise ModelFileError(f"{p}: 'check' takes scheme or schedule files, this is a "
+                                     f"[{kind_of(p)}] file")
             if not rows:
                 rows = []
                 rep.errors.append((p, f"{p}: declares nothing to cancel (add a [cancels] table)"))
@@ -262,8 +262,8 @@ def integrals_report(path: str, lat_deg: float = 45.0, symbolic: bool = False, a
         subjects = [(f"{obj.name} / IMU {k + 1} / policy {policy}", obj.schemes[k], selector, k)
                     for k in range(selector.n_imu)]
     else:
-        raise ModelFileError(f"{path}: 'integrals' takes scheme or schedule files, this is an "
-                             f"{kind_of(path)} file")
+        raise ModelFileError(f"{path}: 'integrals' takes scheme or schedule files, this is a "
+                             f"[{kind_of(path)}] file")
     if symbolic:
         from . import symbolic as sym
         out = []

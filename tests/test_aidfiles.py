@@ -272,7 +272,7 @@ def phases(*pairs):
      r"s\.toml: navigation: unknown key\(s\) vertical; allowed: external, horizontal, internal, phases"),
     ('[navigation]\nhorizontal = "internal"\n[navigation.internal]\nlag_time = "2000 s"\n',
      r"s\.toml: navigation\.internal\.lag_time: internal damping: no network with damping ratio 0\.5 for "
-     r"lag_time 2000 s; the largest lag time is 310\.4 s; give a lag_time at most that, or a smaller "
+     r"lag_time 2000 s; the largest lag time is 310\.4 s: give a lag_time at most that, or a smaller "
      r"damping ratio$"),
     ('[navigation]\nhorizontal = "undamped"\n[navigation.internal]\nlag_time = "2000 s"\n',
      r"s\.toml: navigation\.internal\.lag_time: internal damping: no network"),

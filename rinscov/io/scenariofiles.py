@@ -129,7 +129,6 @@ _NAVIGATION = ("horizontal", "phases", "internal", "external")
 _PHASE = ("start", "horizontal")
 _DESIGNS = {"internal": (InternalNetwork, {"damping": "ratio", "lag_time": "time"}),
             "external": (ExternalDamping, {"damping": "ratio", "period": "time"})}
-_LAG_HINT = "; give a lag_time at most that, or a smaller damping ratio"
 _DURATION = next(f.default for f in dataclasses.fields(Scenario) if f.name == "duration")
 
 
@@ -220,18 +219,12 @@ def load_scenario(path: str | os.PathLike[str], data: dict[str, Any] | None = No
     wn = f"{path}: navigation"
     keys = {"navigation": f"{late[0]}.start" if late else f"{wn}.phases", "log": log_key,
             "lag_time": f"{wn}.internal.lag_time"}
-    lag = f"{wn}.internal.lag_time: "
-    try:
-        sc = build(Scenario, kw, w, keys)
-    except ModelFileError as exc:
-        if exc.message.startswith(lag):
-            raise ModelFileError(exc.message + _LAG_HINT) from None
-        raise
+    sc = build(Scenario, kw, w, keys)
     if "internal" in data["navigation"]:
         try:                    # a stated design must exist, used or not (its lag time is bounded)
             sc.navigation.internal.design(sc.omega_s)
         except RinscovError as exc:
-            raise ModelFileError(f"{lag}{exc.message}{_LAG_HINT}") from None
+            raise ModelFileError(f"{wn}.internal.lag_time: {exc.message}") from None
     return sc
 
 
