@@ -141,3 +141,38 @@ def test_loops_scenario_and_plot(tmp_path, capsys):
     data = png.read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 20000
     assert [p.name for p in tmp_path.iterdir()] == ["loops.png"]      # no temporary file left
+
+
+def test_commands_say_once_which_sections_they_do_not_use(tmp_path, capsys):
+    """No section of a scenario file is silently ignored: propagate and
+    simulate run unaided and say so for [aiding]; kalman uses it and is
+    quiet about it; a log with no external phase is named as unused."""
+    fixes = model("scenarios", "paper_joint_fixes.toml")
+    assert main(["propagate", fixes, "--times", "1h", "--no-covariance", "--quiet"]) == 0
+    err = capsys.readouterr().err
+    assert err.count("[aiding] is not used by 'propagate'") == 1
+    assert main(["simulate", fixes, "--duration", "10 min", "--rate", "10", "--quiet"]) == 0
+    assert capsys.readouterr().err.count("[aiding] is not used by 'simulate'") == 1
+    text = open(model("scenarios", "ship_joint_em_log.toml")).read().replace(
+        'horizontal = "external"', 'horizontal = "undamped"').replace(
+        '"../aids/', '"' + os.path.join(MODELS, "aids") + '/').replace('"../', '"' + MODELS + '/')
+    p = tmp_path / "log_unused.toml"
+    p.write_text(text)
+    assert main(["validate", str(p)]) == 0
+    capsys.readouterr()
+    assert main(["budget", str(p), "--times", "1h"]) == 0
+    err = capsys.readouterr().err
+    assert err.count("[aids.log] is not used: no [navigation] phase is external") == 1
+    assert "[aiding]" not in err
+
+
+def test_modes_of_a_damped_scenario_show_the_damped_loop(capsys):
+    """`rinscov modes` of an EM-log damped ship: the damped Schuler pair with
+    the designed damping ratio 0.5 (the Foucault split shares it: 0.4995 and
+    0.4999 measured, see test_damping for the bound)."""
+    assert main(["modes", model("scenarios", "ship_joint_em_log.toml")]) == 0
+    out = capsys.readouterr().out
+    assert "with the scenario's damping" in out
+    rows = [line.split() for line in out.splitlines() if line.strip().startswith("external")]
+    ratios = [float(r[3]) for r in rows if r[2] != "real"]
+    assert len(ratios) == 3 and sum(1 for z in ratios if abs(z - 0.5) < 0.005) == 2

@@ -125,12 +125,29 @@ def _scenario(args: argparse.Namespace, work: Callable[..., "WorkSize"] | None =
     from .. import worksize
     from ..io.scenariofiles import load_scenario
     sc = load_scenario(args.scenario)
+    _unused_notes(sc, args.scenario, args.command)
     estimate = (work or worksize.linear_work)(sc, **work_kw)
     try:
         worksize.check(estimate, allow_large=args.allow_large)
     except RinscovError as exc:
         raise RinscovError(exc.message, file=args.scenario) from None
     return sc
+
+
+def _unused_notes(sc: "Scenario", path: str, command: str) -> None:
+    """Say once, on stderr, which sections of the scenario ``command`` does not use
+    (nothing in a scenario file is silently ignored)."""
+    notes = []
+    if sc.aiding is not None and command != "kalman":
+        notes.append(f"[aiding] is not used by '{command}' (the navigation runs unaided, with the "
+                     "scenario's damping); 'rinscov kalman' analyses the aided case")
+    if sc.log is not None and "external" not in sc.navigation.uses:
+        aided = sc.aiding is not None and any(m.kind == "velocity_log" for m in sc.aiding.measurements)
+        if not (aided and command == "kalman"):
+            notes.append("[aids.log] is not used: no [navigation] phase is external"
+                         + ("" if command == "kalman" else " (a velocity_log aiding is used by 'rinscov kalman' only)"))
+    for n in notes:
+        print(f"note: {path}: {n}", file=sys.stderr)
 
 
 def _progress(desc: str, disable: bool = False) -> Callable[[float, float], None] | None:
@@ -329,6 +346,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         raise ScenarioError("applies to a Monte Carlo run only; add --monte-carlo N", key=opt)
     duration = _times(args.duration, "--duration")[0] if args.duration else None
     sc = load_scenario(args.scenario)
+    _unused_notes(sc, args.scenario, "simulate")
     out = sc.output_step or 60.0
     if duration is not None and duration < out:
         raise ScenarioError(f"{duration:g} s is shorter than the output interval {out:g} s of "

@@ -12,7 +12,7 @@ from numpy.typing import ArrayLike
 from ..checks import FloatArray
 from ..fusion import Selector
 from ..io import kind_name, load
-from ..linear.modes import ModesError, harmonic_response, modes_table
+from ..linear.modes import ModesError, damped_modes, harmonic_response, modes_table
 from ..scenario import Scenario
 from ..schemes import JointSchedule, Scheme
 from ..timeline import Timeline
@@ -52,6 +52,24 @@ def _scenario_place(sc: object) -> tuple[float, float, FloatArray, float] | None
     return float(sc.latitude), float(sc.height), C_nb, math.degrees(sc.vehicle.heading)
 
 
+def _damped_table(sc: Scenario) -> str:
+    """The navigation block's modes for each horizontal damping mode of the scenario."""
+    from ..damping import schuler_frequency
+    ws = schuler_frequency(sc.latitude, sc.height)
+    lines = [f"\nmodes of the navigation block at t = 0 with the scenario's damping "
+             f"(Schuler period {2 * math.pi / ws / 60:.2f} min at the initial place)",
+             f"  {'horizontal mode':<16s} {'|lambda| (rad/s)':>16s} {'period (min)':>13s} {'damping ratio':>14s} "
+             f"{'time constant (min)':>20s}"]
+    for mode, rows in damped_modes(sc):
+        for r in rows:
+            per = "real pole" if math.isinf(r.period) else f"{r.period / 60:.2f}"
+            tc = "undamped" if math.isinf(r.time_constant) else f"{r.time_constant / 60:.2f}"
+            lines.append(f"  {mode:<16s} {abs(r.eigenvalue):16.5e} {per:>13s} {r.damping:14.4f} {tc:>20s}")
+    lines.append("  (the Foucault coupling splits each damped Schuler pair in two that share the designed "
+                 "damping on average; see docs/damping.md)")
+    return "\n".join(lines)
+
+
 def modes_report(target: str | None, lat_deg: float = 45.0) -> str:
     """Text of ``rinscov modes [FILE] --lat``: the modes table and, for a
     scheme, schedule or scenario file, the harmonic response of its cycle.
@@ -65,6 +83,8 @@ def modes_report(target: str | None, lat_deg: float = 45.0) -> str:
     if place is not None:
         lat, h, C_nb, heading = place
     out = [modes_table(lat, h)]
+    if isinstance(obj, Scenario) and not obj.navigation.undamped:
+        out.append(_damped_table(obj))
     if target is None:
         out.append("(give a scheme, schedule or scenario file for the response at its cycle harmonics)")
         return "\n".join(out)

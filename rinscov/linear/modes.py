@@ -50,6 +50,8 @@ from ..timeline import Timeline
 if TYPE_CHECKING:
     import control
 
+    from ..scenario import Scenario
+
 
 class ModesError(SchemeError):
     """A modes request that cannot be honoured (a ValueError; the CLI prints
@@ -351,3 +353,55 @@ def _fmt_period(p: float) -> str:
     if p >= 7200.0:
         return f"{p / 3600.0:.6f} h"
     return f"{p / 60.0:.6f} min"
+
+
+# ------------------------------------------------------------ damped modes
+@dataclass(frozen=True)
+class LoopMode:
+    """One eigenvalue (or complex pair) of a navigation block.
+
+    ``frequency`` rad/s (imaginary part, 0 for a real pole), ``period`` s
+    (inf for a real pole), ``damping`` ratio ``-Re / |lambda|``,
+    ``time_constant`` s (``1 / |Re|``, inf when undamped)."""
+    eigenvalue: complex
+    frequency: float
+    period: float
+    damping: float
+    time_constant: float
+
+
+def loop_modes(F: ArrayLike, tiny: float = 1e-9) -> list[LoopMode]:
+    """The modes of a navigation block ``F`` (n, n): one entry per real
+    eigenvalue and per complex pair (positive imaginary part), slowest
+    first; eigenvalues with ``|lambda| < tiny`` (rad/s) are left out (the
+    integrators of position and azimuth)."""
+    ev = np.linalg.eigvals(np.asarray(F, dtype=float))
+    out = []
+    for lam in ev:
+        if abs(lam) < tiny or lam.imag < -tiny * 1e-3:
+            continue
+        w = float(lam.imag) if lam.imag > tiny * 1e-3 else 0.0
+        re = float(lam.real)
+        out.append(LoopMode(complex(lam), w, 2.0 * math.pi / w if w > 0 else math.inf,
+                            -re / abs(lam), 1.0 / abs(re) if abs(re) > tiny * 1e-3 else math.inf))
+    return sorted(out, key=lambda m: abs(m.eigenvalue))
+
+
+def damped_modes(scenario: "Scenario") -> list[tuple[str, list[LoopMode]]]:
+    """The modes of the scenario's navigation block at t = 0 for each
+    horizontal damping mode its timeline uses (in order of first use):
+    ``[(mode, [LoopMode, ...]), ...]``."""
+    from dataclasses import replace
+
+    from ..damping import DampingPhase
+    from .errormodel import ErrorModel
+    seen: list[str] = []
+    for m in scenario.navigation.modes:
+        if m not in seen:
+            seen.append(m)
+    out = []
+    for m in seen:
+        sc = replace(scenario, navigation=replace(scenario.navigation, phases=(DampingPhase(0.0, m),)),
+                     aiding=None)
+        out.append((m, loop_modes(ErrorModel(sc).F_nav(0.0))))
+    return out
