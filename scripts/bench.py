@@ -1,7 +1,7 @@
 """All benchmarks: the linear model's fast path and the truth simulator.
 
 Prints throughput and ratios; compare ratios within one run (the machine is
-noisy).  ``python scripts/bench.py [linear|truth]``.
+noisy).  ``python scripts/bench.py [linear|truth|marine]``.
 """
 import os
 import sys
@@ -10,13 +10,16 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 
 def main(argv=None):
-    which = (argv if argv is not None else sys.argv[1:]) or ["linear", "truth"]
+    which = (argv if argv is not None else sys.argv[1:]) or ["linear", "truth", "marine"]
     if "linear" in which:
         import bench_linear
         bench_linear.main([])
     if "truth" in which:
         import bench_truth
         bench_truth.main([])
+    if "marine" in which:
+        import bench_marine
+        bench_marine.main([])
     return 0
 
 
