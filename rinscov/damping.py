@@ -51,6 +51,26 @@ position error that grows with time).  A gyro drift ``eps`` leaves the
 steady velocity error ``-R eps / (1 - k2)``: damping removes the
 oscillation, not the drift's mean.
 
+Azimuth (gyrocompass) damping (:class:`AzimuthDamping`)
+-------------------------------------------------------
+With the external reference, a heading error ``phi_U`` tilts the east axis
+at the Earth rate, ``d phi_E/dt = ... - W cos L phi_U`` (``-omega_ie x
+phi``), as an east gyro drift ``W cos L phi_U`` would, so the north
+difference settles near ``D_N = -R W cos L phi_U / (1 - k2)``.  Azimuth
+damping turns the computed frame about up at ``kappa' D_N``, ``kappa' = (1 -
+k2) / (tau_a R W cos L)``: with the horizontal loop settled and the Earth-rate
+coupling of ``phi_U`` with ``phi_N`` left out, ``d phi_U/dt = -phi_U /
+tau_a`` (the gyrocompass loop; see e.g. Titterton & Weston, *Strapdown
+Inertial Navigation Technology*, 2004, on gyrocompassing).  In the full
+model that coupling remains: the undamped Earth-rate mode (one sidereal
+day) becomes a damped pair (for ``tau_a = 4 h`` at 30.5 deg: damping ratio
+0.49, period 26.6 h, time constant 7.6 h; ``rinscov modes`` prints it for a
+scenario).  Steady state, exactly: every derivative zero forces the velocity
+and the north difference to zero, hence ``phi_E = phi_N = 0`` and, for an
+east gyro drift ``eps_E``, the heading error ``phi_U = -eps_E / (W cos L)``
+(the classic gyrocompass error) instead of a growing north position error.
+It needs the reference, so only external phases may damp the azimuth.
+
 Mode timeline (:class:`Navigation`)
 -----------------------------------
 ``phases`` switch the horizontal mode (``undamped``, ``internal``,
@@ -171,11 +191,40 @@ class ExternalDamping:
 
 
 @dataclass(frozen=True)
+class AzimuthDamping:
+    """Gyrocompass-type azimuth damping (see the module docstring).
+
+    Parameters
+    ----------
+    time_constant : float, s, ``tau_a`` of the heading-error decay
+    """
+    time_constant: float = 4.0 * 3600.0
+
+    def __post_init__(self) -> None:
+        _positive(self, ("time_constant",), "azimuth damping")
+
+    def gain(self, omega_s: float, k2: float, lat: float, h: float = 0.0) -> float:
+        """``kappa'`` (rad/s per m/s) of the azimuth feedback ``kappa' D_N``
+        for the external loop's ``k2`` at latitude ``lat`` (rad)."""
+        R_M, R_N = earth.radii(lat, h)
+        c = earth.OMEGA_IE * math.cos(lat)
+        if c < 1e-3 * earth.OMEGA_IE:
+            raise DampingError("azimuth damping needs the horizontal Earth rate; it vanishes at the poles",
+                               key="azimuth")
+        return (1.0 - k2) / (self.time_constant * math.sqrt(float(R_M) * float(R_N)) * c)
+
+
+AZIMUTH_MODES = ("undamped", "damped")
+
+
+@dataclass(frozen=True)
 class DampingPhase:
     """From ``start`` (s) on, the horizontal loops run in mode ``horizontal``
-    (one of :data:`HORIZONTAL_MODES`)."""
+    (one of :data:`HORIZONTAL_MODES`) and the azimuth ``azimuth`` (one of
+    :data:`AZIMUTH_MODES`; ``damped`` only with ``horizontal = "external"``)."""
     start: float
     horizontal: str = "undamped"
+    azimuth: str = "undamped"
 
     def __post_init__(self) -> None:
         v = self.start
@@ -185,6 +234,12 @@ class DampingPhase:
         if self.horizontal not in HORIZONTAL_MODES:
             raise DampingError(f"horizontal damping mode must be one of {', '.join(HORIZONTAL_MODES)}, "
                                f"got {self.horizontal!r}", key="horizontal")
+        if self.azimuth not in AZIMUTH_MODES:
+            raise DampingError(f"azimuth damping mode must be one of {', '.join(AZIMUTH_MODES)}, "
+                               f"got {self.azimuth!r}", key="azimuth")
+        if self.azimuth == "damped" and self.horizontal != "external":
+            raise DampingError("azimuth damping needs the reference velocity: give it in an external phase "
+                               f"(this phase is {self.horizontal})", key="azimuth")
 
 
 @dataclass(frozen=True)
@@ -197,10 +252,12 @@ class Navigation:
     phases : tuple of DampingPhase, strictly increasing starts, the first at 0
     internal : InternalNetwork
     external : ExternalDamping
+    azimuth : AzimuthDamping
     """
     phases: tuple[DampingPhase, ...] = (DampingPhase(0.0),)
     internal: InternalNetwork = field(default_factory=InternalNetwork)
     external: ExternalDamping = field(default_factory=ExternalDamping)
+    azimuth: AzimuthDamping = field(default_factory=AzimuthDamping)
 
     def __post_init__(self) -> None:
         ph = (self.phases,) if isinstance(self.phases, DampingPhase) else tuple(self.phases)
@@ -214,8 +271,10 @@ class Navigation:
                 raise DampingError(f"navigation phase starts must increase: {b.start:g} s follows "
                                    f"{a.start:g} s", key="phases")
         object.__setattr__(self, "phases", ph)
-        if not isinstance(self.internal, InternalNetwork) or not isinstance(self.external, ExternalDamping):
-            raise DampingError("navigation internal/external must be InternalNetwork/ExternalDamping")
+        if not isinstance(self.internal, InternalNetwork) or not isinstance(self.external, ExternalDamping) \
+                or not isinstance(self.azimuth, AzimuthDamping):
+            raise DampingError("navigation internal/external/azimuth must be InternalNetwork/ExternalDamping/"
+                               "AzimuthDamping")
 
     @property
     def modes(self) -> tuple[str, ...]:
@@ -231,6 +290,17 @@ class Navigation:
     def undamped(self) -> bool:
         """True when every phase is undamped (the free-inertial navigation)."""
         return self.uses == {"undamped"}
+
+    @property
+    def azimuth_used(self) -> bool:
+        """True when some phase damps the azimuth."""
+        return any(p.azimuth == "damped" for p in self.phases)
+
+    def azimuth_at(self, t: float | np.ndarray) -> np.ndarray:
+        """True where the azimuth is damped at times ``t`` (s), (n,) bool."""
+        on = np.array([p.azimuth == "damped" for p in self.phases])
+        i = np.searchsorted(self.starts, np.atleast_1d(np.asarray(t, dtype=float)), side="right") - 1
+        return on[np.clip(i, 0, len(on) - 1)]
 
     @property
     def starts(self) -> np.ndarray:

@@ -552,6 +552,8 @@ class Scenario:
             _ = nav.external.gains(self.omega_s)
         if "internal" in nav.uses:
             _ = nav.internal.design(self.omega_s)          # a lag time without a design fails at load
+        if nav.azimuth_used:
+            _ = nav.azimuth.gain(self.omega_s, nav.external.gains(self.omega_s)[1], self.latitude, self.height)
 
     @property
     def omega_s(self) -> float:

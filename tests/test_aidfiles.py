@@ -329,3 +329,25 @@ def test_validate_accepts_a_damped_scenario_and_the_logs(tmp_path, capsys):
 
 def test_models_folder_is_the_package_folder():
     assert os.path.samefile(MODELS, builtin.models_dir()) and rio.kind_of(DVL) == "log"
+
+
+def test_azimuth_damping_keys(tmp_path):
+    """`azimuth` per phase (or in the short form), the design in
+    [navigation.azimuth_loop]; only external phases may damp the azimuth."""
+    from rinscov.io.scenariofiles import load_scenario
+    text = head('[navigation]\nhorizontal = "external"\nazimuth = "damped"\n'
+                '[navigation.azimuth_loop]\ntime_constant = "3 h"\n' + AIDS_EM)
+    sc = load_scenario(write(tmp_path, text, "a.toml"))
+    assert sc.navigation.phases[0].azimuth == "damped" and sc.navigation.azimuth.time_constant == 10800.0
+    text = head('[[navigation.phases]]\nstart = "0 h"\nhorizontal = "external"\n'
+                '[[navigation.phases]]\nstart = "1 h"\nhorizontal = "external"\nazimuth = "damped"\n' + AIDS_EM)
+    sc = load_scenario(write(tmp_path, text, "b.toml"))
+    assert [p.azimuth for p in sc.navigation.phases] == ["undamped", "damped"]
+    bad = head('[navigation]\nhorizontal = "internal"\nazimuth = "damped"\n')
+    with pytest.raises(ModelFileError, match=r"c\.toml: navigation\.azimuth: azimuth damping needs the "
+                                             r"reference velocity"):
+        load_scenario(write(tmp_path, bad, "c.toml"))
+    bad = head('[[navigation.phases]]\nstart = "0 h"\nhorizontal = "internal"\nazimuth = "on"\n')
+    with pytest.raises(ModelFileError, match=r"d\.toml: navigation\.phases\[1\]\.azimuth: azimuth damping mode "
+                                             r"must be one of undamped, damped"):
+        load_scenario(write(tmp_path, bad, "d.toml"))

@@ -270,3 +270,70 @@ def test_psi_and_phi_forms_agree_damped_under_way():
     a, b = (propagate_scenario(sc, times=t, covariance=False, formulation=f) for f in ("psi", "phi"))
     cols = [0, 1, 3, 4, 6, 7, 8]
     assert np.all(np.max(np.abs(a.y - b.y), axis=0)[cols] < 1e-8 * np.max(np.abs(a.y), axis=0)[cols])
+
+
+# ------------------------------------------------------------ azimuth damping
+def _gyrocompass(azimuth, eps_E=EPS, hours=96.0):
+    lat = math.radians(30.5)
+    nav = Navigation((DampingPhase(0.0, "external", azimuth),))
+    imu = ImuErrors("g", gyro=SensorErrors(bias=[eps_E, 0.0, 0.0]))
+    return Scenario("x", imus=(imu,), latitude=lat, duration=hours * 3600.0, navigation=nav, log=VelocityLog("l"))
+
+
+def test_azimuth_damping_gives_the_gyrocompass_heading_error():
+    """Steady state with the azimuth damped (rinscov.damping, exact): zero
+    velocity and north difference force phi_E = phi_N = 0 and, for an east
+    drift eps_E, phi_U = -eps_E / (W cos L), the classic gyrocompass error;
+    the position error then settles.  Without azimuth damping the same drift
+    drives the undamped Earth-rate (24 h) oscillation of the position (8.4 km
+    peak to peak over the last day measured; 0.43 m with it)."""
+    t = np.arange(0.0, 96 * 3600.0 + 1.0, 3600.0)
+    sc = _gyrocompass("damped")
+    want = -EPS / (earth.OMEGA_IE * math.cos(sc.latitude))
+    on = propagate_scenario(sc, times=t, covariance=False)
+    off = propagate_scenario(_gyrocompass("undamped"), times=t, covariance=False)
+    assert on.y[-1, 8] == pytest.approx(want, rel=0.01)
+    ring_on, ring_off = np.ptp(on.y[-25:, :2], axis=0), np.ptp(off.y[-25:, :2], axis=0)
+    assert np.all(ring_off > 1000.0) and np.all(ring_on < 1e-3 * ring_off)
+    tr = simulate(config_from_scenario(sc, sample_rate=10.0, noise=False, output_interval=3600.0))
+    assert tr.attitude_error[-1, 2] == pytest.approx(want, rel=0.01)
+
+
+def test_azimuth_damping_damps_the_earth_rate_mode():
+    """The Earth-rate pair (one sidereal day), undamped in the external loop,
+    becomes a damped pair with the azimuth damped: for tau_a = 4 h at 30.5
+    deg the measured mode is zeta 0.49, 26.6 h, time constant 7.6 h (the
+    quasi-static first-order decay rate 1 / tau_a is of the same order)."""
+    def earth_pair(azimuth):
+        ev = np.linalg.eigvals(ErrorModel(_gyrocompass(azimuth)).F_nav(0.0))
+        return ev[(ev.imag > 1e-5) & (ev.imag < 2e-4)]
+    off, on = earth_pair("undamped"), earth_pair("damped")
+    assert len(off) == 1 and abs(off[0].imag - earth.OMEGA_IE) < 1e-9 and abs(off[0].real) < 1e-15
+    assert len(on) == 1 and on[0].real < 0
+    tau = -1.0 / on[0].real
+    assert 4 * 3600.0 < tau < 12 * 3600.0
+
+
+def test_azimuth_damping_needs_an_external_phase():
+    with pytest.raises(DampingError) as e:
+        DampingPhase(0.0, "internal", "damped")
+    assert e.value.key == "azimuth"
+
+
+@pytest.mark.parametrize("name", ["paper_6pos_imu1", "sailing_6pos_imu1"])
+def test_azimuth_damped_linear_model_matches_truth(name):
+    """EM log (built-in), external from 0, the azimuth damped from 1 h, 8 h;
+    measured 5 cm at rest, 0.9 m of 1300 m under way."""
+    sc = replace(load(model("scenarios", name + ".toml")), log=load(model("aids", "em_log.toml")),
+                 navigation=Navigation((DampingPhase(0.0, "external"), DampingPhase(3600.0, "external", "damped"))),
+                 duration=8 * 3600.0)
+    rate = 100.0 if not sc.vehicle.static else 10.0
+    cfg = config_from_scenario(sc, sample_rate=rate, noise=False, output_interval=60.0)
+    t = np.arange(0.0, cfg.duration + 1e-9, 600.0)
+    lin = propagate_scenario(sc, times=t, covariance=False)
+    cc = cross_check(cfg, t, lin.y[:, :2], lin.y[:, 6:9], rtol=0.01, position_atol=10.0,
+                     attitude_atol=0.05 * ARCSEC)
+    assert cc.ok, cc.table()
+    free = propagate_scenario(replace(sc, navigation=Navigation((DampingPhase(0.0, "external"),))), times=t,
+                              covariance=False)
+    assert np.max(np.abs(free.y[:, 8] - lin.y[:, 8])) > 1.0 * ARCSEC       # the azimuth loop acts

@@ -60,6 +60,7 @@ Layout (every quantity a string with its unit; unknown keys are errors)::
 
     [navigation]           # optional; undamped by default
     horizontal = "external"          # one mode from t = 0: undamped, internal or external
+    azimuth = "damped"               # optional: gyrocompass-type azimuth damping (external only)
 
     [[navigation.phases]]  # or a timeline of modes (instead of horizontal): first start 0,
     start = "0 h"          # strictly increasing, all before the end of the run
@@ -67,6 +68,7 @@ Layout (every quantity a string with its unit; unknown keys are errors)::
     [[navigation.phases]]
     start = "2 h"
     horizontal = "external"
+    azimuth = "damped"     # optional per phase (default undamped)
 
     [navigation.internal]  # lead-network design (rinscov.damping.InternalNetwork)
     damping = 0.5          # damping ratio of the complex pair
@@ -75,6 +77,9 @@ Layout (every quantity a string with its unit; unknown keys are errors)::
     [navigation.external]  # reference-velocity damping (rinscov.damping.ExternalDamping)
     damping = 0.5          # damping ratio
     period = "84.4 min"    # natural period (default: the Schuler period of the place)
+
+    [navigation.azimuth_loop]   # azimuth damping (rinscov.damping.AzimuthDamping)
+    time_constant = "4 h"       # of the quasi-static heading-error decay
 
     [aids.log]             # the velocity log / DVL: the reference of external damping
     file = "../aids/em_log.toml"
@@ -96,7 +101,7 @@ import os
 from typing import Any
 
 from ..aids import VelocityLog
-from ..damping import DampingPhase, ExternalDamping, InternalNetwork, Navigation
+from ..damping import AzimuthDamping, DampingPhase, ExternalDamping, InternalNetwork, Navigation
 from ..errors import RinscovError
 from ..scenario import (
     AIDING_KINDS,
@@ -125,10 +130,12 @@ _MEASUREMENT = ("sigma", "interval", "start", "end", "filter_sigma")
 _SIGMA_KIND = {"position": "length", "depth": "length", "zero_velocity": "speed"}
 _FILTER = ("imu", "imus", "sigma_scale", "ignores", "initial")
 _TOP = ("scenario", "vehicle", "vertical", "initial", "aiding", "navigation", "aids")
-_NAVIGATION = ("horizontal", "phases", "internal", "external")
-_PHASE = ("start", "horizontal")
+_NAVIGATION = ("horizontal", "azimuth", "phases", "internal", "external", "azimuth_loop")
+_PHASE = ("start", "horizontal", "azimuth")
 _DESIGNS = {"internal": (InternalNetwork, {"damping": "ratio", "lag_time": "time"}),
-            "external": (ExternalDamping, {"damping": "ratio", "period": "time"})}
+            "external": (ExternalDamping, {"damping": "ratio", "period": "time"}),
+            "azimuth_loop": (AzimuthDamping, {"time_constant": "time"})}
+_DESIGN_FIELD = {"internal": "internal", "external": "external", "azimuth_loop": "azimuth"}
 _DURATION = next(f.default for f in dataclasses.fields(Scenario) if f.name == "duration")
 
 
@@ -246,7 +253,10 @@ def _navigation(path: str | os.PathLike[str], tab: dict[str, Any]) -> tuple[Navi
                              "\"external\" (one mode from t = 0) or [[navigation.phases]] tables (a timeline)"
                              + ("" if "horizontal" not in tab else ", not both"))
     if "horizontal" in tab:
-        phases = [build(DampingPhase, {"start": 0.0, "horizontal": string(tab, "horizontal", wn)}, wn)]
+        pk0: dict[str, Any] = {"start": 0.0, "horizontal": string(tab, "horizontal", wn)}
+        if "azimuth" in tab:
+            pk0["azimuth"] = string(tab, "azimuth", wn)
+        phases = [build(DampingPhase, pk0, wn)]
         phase_keys = [wn]
     else:
         items = tab["phases"]
@@ -256,15 +266,19 @@ def _navigation(path: str | os.PathLike[str], tab: dict[str, Any]) -> tuple[Navi
         phases, phase_keys = [], []
         for i, item in enumerate(items):
             wp = f"{wn}.phases[{i + 1}]"
-            check_keys(item, _PHASE, wp, required=_PHASE)
+            check_keys(item, _PHASE, wp, required=("start", "horizontal"))
             pk = {"start": at(parse, item["start"], "time", f"{wp}.start"),
                   "horizontal": string(item, "horizontal", wp)}
+            if "azimuth" in item:
+                pk["azimuth"] = string(item, "azimuth", wp)
             phases.append(build(DampingPhase, pk, wp))
             phase_keys.append(wp)
     kw: dict[str, Any] = {"phases": tuple(phases)}
     for name, (cls, fields) in _DESIGNS.items():
         if name not in tab:
             continue
+        if not isinstance(tab[name], dict):
+            raise ModelFileError(f"{wn}.{name}: expected a table [navigation.{name}]")
         wd = f"{wn}.{name}"
         check_keys(tab[name], fields, wd)
         dk = {k: at(parse, v, fields[k], f"{wd}.{k}") for k, v in tab[name].items()}
@@ -272,7 +286,9 @@ def _navigation(path: str | os.PathLike[str], tab: dict[str, Any]) -> tuple[Navi
             if not v > 0:
                 raise ModelFileError(f"{wd}.{k}: expected a positive {'damping ratio' if k == 'damping' else 'time'}"
                                      f", got {tab[name][k]!r}")
-        kw[name] = build(cls, dk, wd)
+        kw[_DESIGN_FIELD[name]] = build(cls, dk, wd)
+    if "azimuth" in tab and "horizontal" not in tab:
+        raise ModelFileError(f"{wn}.azimuth: with [[navigation.phases]], give azimuth in each phase")
     return build(Navigation, kw, wn), phase_keys
 
 

@@ -73,7 +73,8 @@ columns vE vN), ``P_h`` the horizontal projection and ``a = 1 - tau1/tau2``:
   ``D = P_h (dv - v x psi - L theta_log - C_nb w_log)`` (the same in both
   forms, with phi for psi: ``dtheta x v + v x dtheta = 0``), ``L theta_log =
   scale v_n + [v_n x] C_nb mis + C_nb bias - c_n`` (:mod:`rinscov.aids`),
-  and ``d dv/dt += -k1 D``, ``d psi/dt += -k2 Wv D``.
+  and ``d dv/dt += -k1 D``, ``d psi/dt += -k2 Wv D``; where the azimuth is
+  damped also ``d psi_U/dt += kappa' D_N`` (:class:`rinscov.damping.AzimuthDamping`).
 
 Log states (sensor block, when some phase uses external damping):
 ``log.scale``, ``log.mis_{x,y,z}``, ``log.bias_{x,y,z}`` (constants) and,
@@ -255,6 +256,8 @@ class ErrorModel:
             self.lead_ratio = 1.0 - d["lead_time"] / d["lag_time"]
         self.n_nav = len(names)
         self.k1, self.k2 = self.navigation.external.gains(self.omega_s) if "external" in uses else (0.0, 0.0)
+        self.kappa = (self.navigation.azimuth.gain(self.omega_s, self.k2, sc.latitude, sc.height)
+                      if self.navigation.azimuth_used else 0.0)
         self.imu_layout: list[dict[str, slice | None]] = []
         decay, noises = [], []
         for k, imu in enumerate(sc.imus):
@@ -319,7 +322,7 @@ class ErrorModel:
         self.noise_sources = tuple(noises)
         self.static = self.vehicle.static
         closes = all(tl is None or tl.closes for tl in self.timelines)
-        one_mode = len(set(self.navigation.modes)) == 1
+        one_mode = len({(p.horizontal, p.azimuth) for p in self.navigation.phases}) == 1
         self.periodic = self.static and closes and one_mode
         self.period = sc.period if sc.period is not None else STRAPDOWN_PERIOD
         self._F_static = (self._F_nav_at(np.zeros(1))[0] if self.trajectory.static and one_mode else None)
@@ -423,6 +426,9 @@ class ErrorModel:
             D = self._delta_rows(n)
             F[ext, 3:6, :N_NAV] -= self.k1 * D[ext]
             F[ext, 0:3, :N_NAV] -= self.k2 * np.matmul(Wv[ext], D[ext])
+            azi = self.navigation.azimuth_at(t)
+            if np.any(azi):
+                F[azi, 2, :N_NAV] += self.kappa * D[azi, 1]
         if self.has_loop:
             e = slice(N_NAV, N_NAV + 2)
             inn = mode == _INTERNAL
@@ -553,8 +559,10 @@ class ErrorModel:
 
     def _log_gain(self, t: FloatArray) -> tuple[FloatArray, FloatArray]:
         """``(G, ext)``: the map (n, 9, 3) from a reference-velocity error in
-        n into the core rows in external phases, ``[k2 Wv P_h; k1 P_h]``
-        (zero elsewhere), and the external-phase flags (n,)."""
+        n into the core rows in external phases, ``[k2 Wv P_h; k1 P_h]`` and,
+        where the azimuth is damped, ``-kappa'`` from the north error into
+        ``psi_U`` (zero outside external phases), and the external-phase
+        flags (n,)."""
         ext = self.navigation.mode_at(t) == _EXTERNAL
         lat = self.trajectory.latlon(t)[0]
         R_M, R_N = earth.radii(lat, self.trajectory.h)
@@ -562,6 +570,8 @@ class ErrorModel:
         Ph = np.diag([1.0, 1.0, 0.0])
         G[:, 0:3, :] = self.k2 * self._Wv(lat, R_M, R_N) @ Ph
         G[:, 3:6, :] = self.k1 * Ph
+        if self.kappa:
+            G[self.navigation.azimuth_at(t), 2, 1] -= self.kappa
         G[~ext] = 0.0
         return G, ext
 

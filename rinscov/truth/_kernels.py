@@ -741,12 +741,14 @@ def nav_step(nav, tx, ty, tz, vx, vy, vz, dt, vch, h_true, vU_true, order, hd):
     """One strapdown update of ``nav`` from sensor-frame increments.
 
     ``hd`` is the horizontal damping, ``(mode, k1, k2, a, tau2, vref_E,
-    vref_N)`` (:mod:`rinscov.damping`): mode 0 undamped, 1 internal (the
+    vref_N, kappa)`` (:mod:`rinscov.damping`): mode 0 undamped, 1 internal (the
     transport rate of the attitude update from ``v + a (z - v)``, ``a = 1 -
     tau1/tau2``, with the network state ``dz/dt = (v - z) / tau2`` in
     ``nav[30:32]``, run in every mode), 2 external (``dv/dt -= k1 D`` and the
-    transport rate from ``v - k2 D``, ``D = v - v_ref`` horizontal).  The
-    Coriolis term and the position keep the raw velocity.
+    transport rate from ``v - k2 D``, ``D = v - v_ref`` horizontal; with
+    ``kappa`` non-zero the frame also turns about up at ``kappa D_N``, the
+    azimuth damping).  The Coriolis term and the position keep the raw
+    velocity.
 
     ``vch`` is the vertical channel, ``(mode, w0, zeta)``: mode 0 ``fixed``
     (height and vertical velocity reset to the true ones), 1 ``free``, 2
@@ -795,7 +797,7 @@ def nav_step(nav, tx, ty, tz, vx, vy, vz, dt, vch, h_true, vU_true, order, hd):
     elif hmode == 2.0:
         dE, dN = vmE - hd[5], vmN - hd[6]
         uE, uN = vmE - hd[2] * dE, vmN - hd[2] * dN
-    zx, zy, zz = -uN * iM * dt, (wiey + uE * iN) * dt, (wiez + uE * sL * iNc) * dt
+    zx, zy, zz = -uN * iM * dt, (wiey + uE * iN) * dt, (wiez + uE * sL * iNc + hd[7] * dN) * dt
     nprev = nav[23]
     if order == 3 and nprev >= 2.0:
         rx, ry, rz, ax, ay, az = _three_sample(nav, tx, ty, tz, vx, vy, vz, dt)
@@ -1044,8 +1046,8 @@ def run(i0, n, fs, mode, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
         dmp, dst, lgen, lgp, lgs):
     """Generate, corrupt and navigate samples ``i0 .. i0 + n - 1``.
 
-    Horizontal damping: ``dmp`` is ``[k1, k2, a, tau2, P, starts (P),
-    modes (P)]`` (see :func:`nav_step`), ``dst[0]`` the current phase; the
+    Horizontal damping: ``dmp`` is ``[k1, k2, a, tau2, kappa, P, starts (P),
+    modes (P), azimuth damped (P)]`` (see :func:`nav_step`), ``dst[0]`` the current phase; the
     phase of a sample is the one in force at its start.  The log (``lgp``,
     state ``lgs`` (5,), generator ``lgen``; see :func:`log_advance`) is
     advanced every sample when ``lgp`` is given (size LG_SIZE) and read in
@@ -1072,7 +1074,7 @@ def run(i0, n, fs, mode, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
     moving = vf[VF_VEH + 7] != 0.0 or vf[VF_VEH + 8] != 0.0
     h0, vU = vf[VF_VEH + 6], vf[VF_VEH + 9]
     P = sstart.shape[0]
-    nph = int(dmp[4])
+    nph = int(dmp[5])
     has_log = lgp.shape[0] == LG_SIZE
     for ii in range(n):
         i = i0 + ii
@@ -1080,16 +1082,17 @@ def run(i0, n, fs, mode, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
         b = (i + 1) / fs
         dt = b - a
         ph = dst[0]
-        while ph + 1 < nph and dmp[5 + ph + 1] <= a:
+        while ph + 1 < nph and dmp[6 + ph + 1] <= a:
             ph += 1
         dst[0] = ph
-        hmode = dmp[5 + nph + ph]
+        hmode = dmp[6 + nph + ph]
+        kap = dmp[4] * dmp[6 + 2 * nph + ph]
         vrE = vrN = 0.0
         if has_log:
             log_advance(lgen, lgp, lgs, dt_nom)
             if hmode == 2.0:
                 vrE, vrN = log_reference(a, mode, kind, vf, nav, lgp, lgs, mst, ms, mint, pc, geo, scratch)
-        hd = (hmode, dmp[0], dmp[1], dmp[2], dmp[3], vrE, vrN)
+        hd = (hmode, dmp[0], dmp[1], dmp[2], dmp[3], vrE, vrN, kap)
         _begin_sample(vf, truth, a, dt, moving)
         tx = ty = tz = fx = fy = fz = 0.0
         if mode == 0:

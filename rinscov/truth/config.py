@@ -269,11 +269,11 @@ class TruthConfig:
         return len(self.imus)
 
     @cached_property
-    def damping_gains(self) -> tuple[float, float, float, float]:
-        """``(k1, k2, a, tau2)`` of the horizontal damping (see
-        :func:`rinscov.truth._kernels.nav_step`), designed for the Schuler
-        frequency of the initial place as the linear model does; unused
-        designs give ``(0, 0, 0, 1)``."""
+    def damping_gains(self) -> tuple[float, float, float, float, float]:
+        """``(k1, k2, a, tau2, kappa)`` of the horizontal and azimuth damping
+        (see :func:`rinscov.truth._kernels.nav_step`), designed for the
+        Schuler frequency of the initial place as the linear model does;
+        unused designs give ``(0, 0, 0, 1, 0)``."""
         ws = schuler_frequency(self.latitude, self.height)
         uses = self.navigation.uses
         k1, k2 = self.navigation.external.gains(ws) if "external" in uses else (0.0, 0.0)
@@ -281,7 +281,9 @@ class TruthConfig:
         if "internal" in uses:
             d = self.navigation.internal.design(ws)
             a, t2 = 1.0 - d["lead_time"] / d["lag_time"], d["lag_time"]
-        return k1, k2, a, t2
+        kappa = (self.navigation.azimuth.gain(ws, k2, self.latitude, self.height)
+                 if self.navigation.azimuth_used else 0.0)
+        return k1, k2, a, t2, kappa
 
     @property
     def n_samples(self) -> int:

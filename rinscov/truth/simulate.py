@@ -94,7 +94,8 @@ class _Run:
         seed sequence's child after the IMUs' (their streams are unchanged)."""
         nav = config.navigation
         codes = [float(MODE_CODES[m]) for m in nav.modes]
-        self.dmp = np.array([*config.damping_gains, float(len(codes)), *nav.starts, *codes])
+        azi = [1.0 if p.azimuth == "damped" else 0.0 for p in nav.phases]
+        self.dmp = np.array([*config.damping_gains, float(len(codes)), *nav.starts, *codes, *azi])
         self.dst = np.zeros(1, dtype=np.int64)
         log = config.log if "external" in nav.uses else None
         self.lgen = np.random.Generator(np.random.PCG64(self.seed_sequence.spawn(1)[0]))
