@@ -21,7 +21,7 @@ Prints (and with ``--json PATH`` writes):
 
 ``--quick`` shortens every run (for a smoke test).
 
-Usage: ``.venv/bin/python scripts/bench_truth.py [--quick] [--linear] [--json out.json]``
+Usage: ``.venv/bin/python scripts/bench_truth.py [--quick] [--linear] [--only GLOB] [--json out.json]``
 """
 import argparse
 import json
@@ -110,8 +110,9 @@ def generation_accuracy(six):
             "moving_vs_refined_mps": float(np.max(np.abs(a["dv"] - b["dv"])))}
 
 
-def linear_cross_check(quick):
-    """Truth against the linear model for the built-in scenarios."""
+def linear_cross_check(quick, only="*"):
+    """Truth against the linear model for the built-in scenarios (those
+    whose file name matches the glob ``only``)."""
     import glob
 
     from rinscov.io.scenariofiles import load_scenario
@@ -119,7 +120,7 @@ def linear_cross_check(quick):
     from rinscov.simulation import config_from_scenario
     from rinscov.truth import cross_check
     rows = {}
-    for path in sorted(glob.glob(os.path.join(ROOT, "models", "scenarios", "*.toml"))):
+    for path in sorted(glob.glob(os.path.join(ROOT, "models", "scenarios", only + ".toml"))):
         name = os.path.splitext(os.path.basename(path))[0]
         sc = load_scenario(path)
         if getattr(sc, "aiding", None) is not None and sc.aiding.measurements:
@@ -147,8 +148,16 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="short runs (smoke test)")
     ap.add_argument("--linear", action="store_true", help="also cross-check the linear model's scenarios")
+    ap.add_argument("--only", default="*", help="with --linear: only the scenarios matching this glob "
+                    "(e.g. 'ship_*'), and nothing else")
     ap.add_argument("--json", help="write the figures to this JSON file")
     args = ap.parse_args(argv)
+    if args.only != "*":
+        rows = linear_cross_check(args.quick, args.only)
+        if args.json:
+            with open(args.json, "w") as f:
+                json.dump({"linear_cross_check": rows}, f, indent=1)
+        return 0 if all(r["ok"] for r in rows.values()) else 1
     dur = 2 * 3600.0 if args.quick else H72
     six = model("schemes/six_position.toml")
     joint = model("schemes/joint_six_position.toml")

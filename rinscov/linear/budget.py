@@ -63,10 +63,15 @@ _INITIAL_KIND = {"psi": "attitude", "phi": "attitude", "dv": "velocity", "dr": "
 def _kind_of(term: str) -> str:
     """``imu1.gyro_scale_z`` -> ``imu1.gyro_scale``; ``imu1.gyro_mis_xy`` ->
     ``imu1.gyro_mis``; ``initial.psi_E`` -> ``initial.attitude``;
-    ``imu1.gyro_gm_x`` -> ``imu1.gyro_bias_instability``."""
+    ``imu1.gyro_gm_x`` -> ``imu1.gyro_bias_instability``; ``log.mis_z`` ->
+    ``log.misalignment``, ``log.bias_x`` -> ``log.bias``, ``log.current_E``
+    -> ``log.current``."""
     head, _, tail = term.partition(".")
     if head == "initial":
         return "initial." + _INITIAL_KIND[tail.split("_")[0]]
+    if head == "log":               # log.mis_x -> log.misalignment, log.current_E -> log.current
+        base = tail.split("_")[0]
+        return "log." + {"mis": "misalignment"}.get(base, base)
     parts = tail.split("_")
     if len(parts) == 3 and parts[1] in ("bias", "scale", "asym", "mis"):
         return f"{head}.{parts[0]}_{parts[1]}"
@@ -78,6 +83,8 @@ def _kind_of(term: str) -> str:
 def _type_of(term: str) -> str:
     k = _kind_of(term)
     head, _, tail = k.partition(".")
+    if head == "log":
+        return "log_" + tail
     return k if head == "initial" else tail
 
 
