@@ -31,11 +31,44 @@ Vertical channel (:class:`VerticalChannel`)
            true ones at every step.
 ``free``   the unaided inertial vertical channel (unstable, gravity gradient
            ``2 g / R``).
-``damped`` a second-order depth/baro loop with a perfect reference:
-           ``d(dr_U)/dt = dv_U - k1 dr_U`` and ``d(dv_U)/dt = ... - k2 dr_U``
-           with ``k1 = 2 zeta w0``, ``k2 = w0**2 + 2 g / R`` (so that the
-           closed loop is ``s**2 + 2 zeta w0 s + w0**2``),
-           ``w0 = 1 / time_constant``.
+``damped`` a depth/baro loop on a perfect height reference ``h_ref``,
+           ``dh = h - h_ref``, ``w0 = 1 / time_constant``, ``zeta`` the
+           damping ratio; ``order`` 2 (the default) or 3.
+
+Order 2: ``d(dr_U)/dt = dv_U - k1 dr_U`` and ``d(dv_U)/dt = ... - k2 dr_U``
+with ``k1 = 2 zeta w0``, ``k2 = w0**2 + 2 g / R`` (so that the closed loop is
+``s**2 + 2 zeta w0 s + w0**2``).  A constant vertical accelerometer bias
+``b`` leaves ``dh = b / w0**2``.
+
+Order 3 (the baro-inertial loop with an acceleration-correction state; see
+Titterton & Weston 2004, the chapter on the vertical channel, and Widnall &
+Sinha 1980, "Optimizing the gains of the baro-inertial vertical channel", J.
+Guidance and Control): the mechanisation is ::
+
+    dh/dt   = v_U - k1 dh
+    dv_U/dt = f_U - g - k2 dh - a_c
+    da_c/dt = k3 dh
+
+``a_c`` (m/s^2) is the loop's estimate of the vertical accelerometer bias
+and gravity error.  Linearised about the truth, with the gravity gradient
+``d(dg)/dh = +2 g / R`` and an accelerometer error ``u``::
+
+    s dh = dv_U - k1 dh
+    s dv_U = (2 g / R - k2) dh - a_c + u
+    s a_c = k3 dh
+
+Eliminating ``dv_U = (s + k1) dh`` and ``a_c = k3 dh / s`` gives
+``(s**3 + k1 s**2 + (k2 - 2 g / R) s + k3) dh = s u``.  The poles are
+placed at ``(s + w0) (s**2 + 2 zeta w0 s + w0**2) = s**3 + (1 + 2 zeta) w0
+s**2 + (1 + 2 zeta) w0**2 s + w0**3``, hence ::
+
+    k1 = (1 + 2 zeta) w0,   k2 = (1 + 2 zeta) w0**2 + 2 g / R,   k3 = w0**3
+
+(``zeta = 1``: the triple pole at ``-w0``, ``k1 = 3 w0``, ``k2 = 3 w0**2 +
+2 g / R``).  To a constant bias ``u = b`` (``u(s) = b / s``) the errors are
+``dh(s) = b / D(s)``, ``a_c(s) = k3 b / (s D(s))``, so ``dh -> 0``,
+``dv_U -> 0`` and ``a_c -> b``: the third-order loop removes the standing
+height error ``b / w0**2`` of the second-order one.
 
 Aiding (:class:`Aiding`)
 ------------------------
@@ -87,6 +120,8 @@ MAX_LATITUDE = math.radians(89.0)
 """``|latitude|`` must not exceed this, rad."""
 
 VERTICAL_MODES = ("fixed", "free", "damped")
+VERTICAL_ORDERS = (2, 3)
+"""Orders of the damped vertical loop (:class:`VerticalChannel`)."""
 
 
 class ScenarioError(RinscovError):
@@ -204,10 +239,13 @@ class VerticalChannel:
     mode : {"fixed", "free", "damped"}
     time_constant : float, s, of the damped loop (``w0 = 1 / time_constant``)
     damping : float, damping ratio ``zeta`` of the damped loop
+    order : {2, 3}, order of the damped loop (3 adds the acceleration
+        correction ``a_c``; only with ``mode = "damped"``)
     """
     mode: str = "fixed"
     time_constant: float = 100.0
     damping: float = 1.0 / math.sqrt(2.0)
+    order: int = 2
 
     def __post_init__(self) -> None:
         if self.mode not in VERTICAL_MODES:
@@ -217,11 +255,28 @@ class VerticalChannel:
             v = getattr(self, k)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not v > 0:
                 raise ScenarioError(f"vertical loop {k} must be a positive number, got {v!r}", key=k)
+        o = self.order
+        if isinstance(o, bool) or not isinstance(o, int) or o not in VERTICAL_ORDERS:
+            raise ScenarioError(f"vertical loop order must be one of {', '.join(map(str, VERTICAL_ORDERS))} "
+                                f"(an integer), got {o!r}", key="order")
+        if o != 2 and self.mode != "damped":
+            raise ScenarioError(f"a vertical loop order applies to the damped channel only; mode is "
+                                f"{self.mode!r}, give mode = \"damped\" or leave the order out", key="order")
 
     def gains(self, g: float | FloatArray, R: float | FloatArray) -> tuple[float, float | FloatArray]:
-        """``(k1, k2)`` of the damped loop, 1/s and 1/s^2."""
+        """``(k1, k2)`` of the damped loop, 1/s and 1/s^2 (order 2 or 3; see
+        the module docstring)."""
         w0 = 1.0 / self.time_constant
+        if self.order == 3:
+            c = 1.0 + 2.0 * self.damping
+            return c * w0, c * w0 * w0 + 2.0 * g / R
         return 2.0 * self.damping * w0, w0 * w0 + 2.0 * g / R
+
+    @property
+    def k3(self) -> float:
+        """Gain of the acceleration correction ``da_c/dt = k3 dh``, 1/s^3
+        (``w0**3`` for order 3, 0 for order 2)."""
+        return (1.0 / self.time_constant) ** 3 if self.order == 3 else 0.0
 
 
 @dataclass(frozen=True)

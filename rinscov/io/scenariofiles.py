@@ -28,6 +28,7 @@ Layout (every quantity a string with its unit; unknown keys are errors)::
     mode = "damped"
     time_constant = "100 s"
     damping = 0.7071
+    order = 3              # damped only: 2 (default) or 3 (acceleration correction)
 
     [initial]              # optional initial errors (values and 1-sigma)
     attitude = ["10 arcsec", "10 arcsec", "60 arcsec"]
@@ -100,6 +101,7 @@ from ..damping import DampingPhase, ExternalDamping, InternalNetwork, Navigation
 from ..errors import RinscovError
 from ..scenario import (
     AIDING_KINDS,
+    VERTICAL_ORDERS,
     Aiding,
     FilterModel,
     InitialErrors,
@@ -118,7 +120,7 @@ _HEAD = ("name", "description", "imu", "imus", "scheme", "schedule", "policy", "
 _VEHICLE = {"speed": "speed", "heading": "angle", "pitch": "angle", "roll": "angle"}
 for _ax in ("yaw", "pitch", "roll"):
     _VEHICLE.update({f"{_ax}_amplitude": "angle", f"{_ax}_period": "time", f"{_ax}_phase": "angle"})
-_VERTICAL = ("mode", "time_constant", "damping")
+_VERTICAL = ("mode", "time_constant", "damping", "order")
 _INITIAL = {"attitude": "angle", "velocity": "speed", "position": "length"}
 _AIDING = AIDING_KINDS + ("filter",)
 _MEASUREMENT = ("sigma", "interval", "start", "end", "filter_sigma")
@@ -194,6 +196,8 @@ def load_scenario(path: str | os.PathLike[str], data: dict[str, Any] | None = No
             zk["time_constant"] = at(parse, tab["time_constant"], "time", f"{wz}.time_constant")
         if "damping" in tab:
             zk["damping"] = at(parse, tab["damping"], "ratio", f"{wz}.damping")
+        if "order" in tab:
+            zk["order"] = _vertical_order(tab, zk.get("mode", VerticalChannel().mode), wz)
         kw["vertical"] = build(VerticalChannel, zk, wz)
     if "initial" in data:
         wi = f"{path}: initial"
@@ -274,6 +278,18 @@ def _navigation(path: str | os.PathLike[str], tab: dict[str, Any]) -> tuple[Navi
                                      f", got {tab[name][k]!r}")
         kw[name] = build(cls, dk, wd)
     return build(Navigation, kw, wn), phase_keys
+
+
+def _vertical_order(tab: dict[str, Any], mode: object, where: str) -> int:
+    """``[vertical] order``: the integer 2 or 3, and only for the damped channel."""
+    v = tab["order"]
+    if isinstance(v, bool) or not isinstance(v, int) or v not in VERTICAL_ORDERS:
+        raise ModelFileError(f"{where}.order: expected the integer 2 or 3 (the order of the damped loop), "
+                             f"got {v!r:.40}")
+    if mode in ("fixed", "free"):           # (an unknown mode is reported at vertical.mode)
+        raise ModelFileError(f"{where}.order: a loop order applies to mode = \"damped\" only; the mode is "
+                             f"{mode!r}; remove the order or give mode = \"damped\"")
+    return v
 
 
 def _aiding(path: str | os.PathLike[str], tab: dict[str, Any], vertical: VerticalChannel,
