@@ -75,6 +75,25 @@ columns vE vN), ``P_h`` the horizontal projection and ``a = 1 - tau1/tau2``:
   scale v_n + [v_n x] C_nb mis + C_nb bias - c_n`` (:mod:`rinscov.aids`),
   and ``d dv/dt += -k1 D``, ``d psi/dt += -k2 Wv D``.
 
+Damped vertical channel (:class:`rinscov.scenario.VerticalChannel`)
+------------------------------------------------------------------
+On a perfect height reference, ``dh = dr_U`` (psi) or ``dh`` (phi), with the
+gains ``k1, k2, k3`` of :meth:`VerticalChannel.gains` and
+:attr:`VerticalChannel.k3`::
+
+    d dh/dt   += -k1 dh
+    d dv_U/dt += -k2 dh  (- a_c, order 3)
+    d a_c/dt   =  k3 dh  (order 3)
+
+The same rows in both forms: the loop acts on the computed height and the
+up component of the computed velocity, and the reference is perfect.  For
+order 3 the navigation block has one more state, ``loop.vertical_accel``
+(``a_c``, m/s^2, the loop's correction of the vertical acceleration: its
+estimate of the vertical accelerometer error), after the 9 core states and
+after ``loop.lag_E, loop.lag_N`` when those exist, starting at 0; nothing
+else drives it (no sensor input, no noise).  To a constant vertical
+accelerometer bias ``b`` it settles at ``a_c = b`` with ``dh = dv_U = 0``.
+
 Log states (sensor block, when some phase uses external damping):
 ``log.scale``, ``log.mis_{x,y,z}``, ``log.bias_{x,y,z}`` (constants) and,
 for a water-relative log with a current, ``log.current_E``,
@@ -108,6 +127,9 @@ N_NAV = 9
 states follow them in the navigation block (:attr:`ErrorModel.n_nav`)."""
 PSI, DV, DR = slice(0, 3), slice(3, 6), slice(6, 9)
 LOOP_STATES = ("loop.lag_E", "loop.lag_N")
+VERTICAL_LOOP_STATE = "loop.vertical_accel"
+"""The acceleration correction ``a_c`` (m/s^2) of the third-order damped
+vertical loop, in the navigation block after the horizontal loop states."""
 _INTERNAL, _EXTERNAL = MODE_CODES["internal"], MODE_CODES["external"]
 OUTPUTS = ("pos_E", "pos_N", "pos_U", "vel_E", "vel_N", "vel_U", "att_E", "att_N", "att_U")
 """Navigation output errors of :meth:`ErrorModel.output_map`: position (m,
@@ -248,11 +270,19 @@ class ErrorModel:
         self.omega_s = sc.omega_s
         uses = self.navigation.uses
         self.has_loop = "internal" in uses
+        self.lag: slice | None = None
+        """Navigation-block slice of ``loop.lag_E, loop.lag_N`` (None without internal damping)."""
         if self.has_loop:
+            self.lag = slice(len(names), len(names) + len(LOOP_STATES))
             names += list(LOOP_STATES)
             d = self.navigation.internal.design(self.omega_s)
             self.lag_time = d["lag_time"]
             self.lead_ratio = 1.0 - d["lead_time"] / d["lag_time"]
+        self.vertical_loop: int | None = None
+        """Index of ``loop.vertical_accel`` (None unless the vertical channel is a damped third-order loop)."""
+        if self.vertical.mode == "damped" and self.vertical.order == 3:
+            self.vertical_loop = len(names)
+            names.append(VERTICAL_LOOP_STATE)
         self.n_nav = len(names)
         self.k1, self.k2 = self.navigation.external.gains(self.omega_s) if "external" in uses else (0.0, 0.0)
         self.imu_layout: list[dict[str, slice | None]] = []
@@ -359,7 +389,7 @@ class ErrorModel:
         gL, gh = _dgravity(lat, h)
         v = self.trajectory.v_n
         w_in = w_ie + w_en
-        F = np.zeros((n, 9, 9))
+        F = np.zeros((n, N_NAV, N_NAV))
         F[:, PSI, PSI] = -skew(w_in)
         F[:, DV, PSI] = skew(f)
         F[:, DV, DV] = -skew(2.0 * w_ie + w_en)
@@ -387,6 +417,13 @@ class ErrorModel:
             k1, k2 = self.vertical.gains(g, np.sqrt(R_M * R_N))
             F[:, 8, 8] -= k1
             F[:, 5, 8] -= k2
+        if self.n_nav > N_NAV:
+            F9, F = F, np.zeros((n, self.n_nav, self.n_nav))
+            F[:, :N_NAV, :N_NAV] = F9
+        if self.vertical_loop is not None:
+            a = self.vertical_loop
+            F[:, 5, a] = -1.0                       # d dv_U/dt = ... - a_c
+            F[:, a, 8] = self.vertical.k3           # d a_c/dt = k3 dh
         if self.navigation.undamped:
             return F
         return self._damped(t, F, lat, R_M, R_N, w_en)
@@ -409,13 +446,11 @@ class ErrorModel:
         D[:, 0:2, PSI] = -skew(v)[0:2]
         return D
 
-    def _damped(self, t: FloatArray, F9: FloatArray, lat: FloatArray, R_M: FloatArray, R_N: FloatArray,
+    def _damped(self, t: FloatArray, F: FloatArray, lat: FloatArray, R_M: FloatArray, R_N: FloatArray,
                 w_en: FloatArray) -> FloatArray:
-        """The navigation block with the damping terms of the phases at t
-        (see the module docstring), (n, n_nav, n_nav)."""
-        n, nn = len(t), self.n_nav
-        F = np.zeros((n, nn, nn))
-        F[:, :N_NAV, :N_NAV] = F9
+        """The navigation block ``F`` (n, n_nav, n_nav) with the damping terms
+        of the phases at t added in place (see the module docstring)."""
+        n = len(t)
         mode = self.navigation.mode_at(t)
         Wv = self._Wv(lat, R_M, R_N)
         ext = mode == _EXTERNAL
@@ -423,13 +458,13 @@ class ErrorModel:
             D = self._delta_rows(n)
             F[ext, 3:6, :N_NAV] -= self.k1 * D[ext]
             F[ext, 0:3, :N_NAV] -= self.k2 * np.matmul(Wv[ext], D[ext])
-        if self.has_loop:
-            e = slice(N_NAV, N_NAV + 2)
+        if self.lag is not None:
+            e = self.lag
             inn = mode == _INTERNAL
             F[inn, 0:3, e] += self.lead_ratio * Wv[inn][:, :, 0:2]
             F[:, e, :] = -F[:, 3:5, :]
-            F[:, N_NAV, N_NAV] -= 1.0 / self.lag_time
-            F[:, N_NAV + 1, N_NAV + 1] -= 1.0 / self.lag_time
+            F[:, e.start, e.start] -= 1.0 / self.lag_time
+            F[:, e.start + 1, e.start + 1] -= 1.0 / self.lag_time
             if self.formulation == "psi":
                 # d(v_hat)/dt = d(dv_psi)/dt - dtheta_dot x v with dtheta = M dr:
                 # dtheta_dot = M (dv - w_en x dr) + (dM/dL) (v_N / R_M) dr
@@ -542,8 +577,8 @@ class ErrorModel:
             self._log_inputs(np.atleast_1d(np.asarray(t, dtype=float)), out)
         if self.vertical.mode == "fixed":
             out[:, 5, :] = 0.0
-        if self.has_loop:
-            out[:, N_NAV:N_NAV + 2, :] = -out[:, 3:5, :]
+        if self.lag is not None:
+            out[:, self.lag, :] = -out[:, 3:5, :]
         return out
 
     def _vehicle_C_nb(self, t: FloatArray) -> FloatArray:
@@ -605,9 +640,10 @@ class ErrorModel:
             W9[:, :, 5] = 0.0
         if self.n_nav == N_NAV:
             return W9
-        S = np.zeros((self.n_nav, N_NAV))          # the loop states see minus the dv noise
+        S = np.zeros((self.n_nav, N_NAV))          # the lag states see minus the dv noise, a_c none
         S[:N_NAV] = np.eye(N_NAV)
-        S[N_NAV, 3] = S[N_NAV + 1, 4] = -1.0
+        if self.lag is not None:
+            S[self.lag.start, 3] = S[self.lag.start + 1, 4] = -1.0
         return np.einsum("ia,nab,jb->nij", S, W9, S)
 
     # --------------------------------------------------------- breakpoints
