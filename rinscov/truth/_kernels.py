@@ -63,7 +63,10 @@ _TWELFTH = 1.0 / 12.0
 _SIXTH = 1.0 / 6.0
 _GL4_X = tuple(0.5 * (x + 1.0) for x in np.polynomial.legendre.leggauss(4)[0])
 _GL4_W = tuple(0.5 * w for w in np.polynomial.legendre.leggauss(4)[1])
-NAV_SIZE = 32
+NAV_SIZE = 33
+NAV_VACC = 32
+"""Slot of ``nav`` holding the acceleration correction ``a_c`` (m/s^2) of the
+third-order damped vertical loop (:func:`nav_step`)."""
 N_OUT = 12
 """Output columns: t, position error E N U (m), velocity error E N U (m/s),
 attitude error phi E N U (rad), latitude and longitude errors (rad)."""
@@ -748,14 +751,19 @@ def nav_step(nav, tx, ty, tz, vx, vy, vz, dt, vch, h_true, vU_true, order, hd):
     transport rate from ``v - k2 D``, ``D = v - v_ref`` horizontal).  The
     Coriolis term and the position keep the raw velocity.
 
-    ``vch`` is the vertical channel, ``(mode, w0, zeta)``: mode 0 ``fixed``
-    (height and vertical velocity reset to the true ones), 1 ``free``, 2
-    ``damped``: the second-order loop on a perfect height reference,
-    ``dh/dt = v_U - k1 (h - h_true)`` and ``dv_U/dt = ... - k2 (h - h_true)``
-    with ``k1 = 2 zeta w0`` and ``k2 = w0**2 + 2 g / R`` (``R = sqrt(R_M R_N)``,
-    heights included, at the computed position), so that the closed loop is
-    ``s**2 + 2 zeta w0 s + w0**2`` (the linear model's ``damped`` channel,
-    :class:`rinscov.scenario.VerticalChannel`).
+    ``vch`` is the vertical channel, ``(mode, w0, zeta, loop order, k3)``:
+    mode 0 ``fixed`` (height and vertical velocity reset to the true ones), 1
+    ``free``, 2 ``damped``: a loop on a perfect height reference, ``dh = h -
+    h_true``.  Loop order 2: ``dh/dt = v_U - k1 dh`` and ``dv_U/dt = ... - k2
+    dh`` with ``k1 = 2 zeta w0`` and ``k2 = w0**2 + 2 g / R`` (``R = sqrt(R_M
+    R_N)``, heights included, at the computed position), so that the closed
+    loop is ``s**2 + 2 zeta w0 s + w0**2``.  Loop order 3: ``dh/dt = v_U - k1
+    dh``, ``dv_U/dt = ... - k2 dh - a_c``, ``da_c/dt = k3 dh`` (``a_c`` in
+    ``nav[NAV_VACC]``) with ``k1 = (1 + 2 zeta) w0``, ``k2 = (1 + 2 zeta)
+    w0**2 + 2 g / R`` and ``k3`` (``w0**3``), so that the closed loop is
+    ``(s + w0) (s**2 + 2 zeta w0 s + w0**2)``.  The feedback uses ``dh`` and
+    ``a_c`` at the start of the sample (the linear model's ``damped``
+    channel, :class:`rinscov.scenario.VerticalChannel`).
 
     ``order`` 2: two-sample coning and sculling; 3: the three-sample
     polynomial algorithm (:func:`_three_sample`), once two previous samples
@@ -765,7 +773,8 @@ def nav_step(nav, tx, ty, tz, vx, vy, vz, dt, vch, h_true, vU_true, order, hd):
     increments, 18-20 previous change of v_n, 21 previous latitude change, 22
     previous height change, 23 number of previous samples (up to 2), 24-26 /
     27-29 the angle / velocity increments before the previous ones, 30-31
-    the damping network state (east, north, m/s).
+    the damping network state (east, north, m/s), 32 the vertical loop's
+    ``a_c``.
     """
     q0, q1, q2, q3 = nav[0], nav[1], nav[2], nav[3]
     vE, vN, vU = nav[4], nav[5], nav[6]
@@ -817,7 +826,12 @@ def nav_step(nav, tx, ty, tz, vx, vy, vz, dt, vch, h_true, vU_true, order, hd):
     if vmode == 0.0:
         vU1 = vU_true
     elif vmode == 2.0:
-        vU1 -= (vch[1] * vch[1] + 2.0 * g / math.sqrt(RMh * RNh)) * dh_ref * dt
+        if vch[3] == 3.0:
+            c3 = 1.0 + 2.0 * vch[2]
+            vU1 -= (c3 * vch[1] * vch[1] + 2.0 * g / math.sqrt(RMh * RNh)) * dh_ref * dt + nav[NAV_VACC] * dt
+            nav[NAV_VACC] += vch[4] * dh_ref * dt
+        else:
+            vU1 -= (vch[1] * vch[1] + 2.0 * g / math.sqrt(RMh * RNh)) * dh_ref * dt
     # position (trapezoid)
     dlat = 0.5 * (vN + vN1) * iM * dt
     _kahan(nav, 7, dlat)
@@ -828,7 +842,10 @@ def nav_step(nav, tx, ty, tz, vx, vy, vz, dt, vch, h_true, vU_true, order, hd):
     else:
         dh = 0.5 * (vU + vU1) * dt
         if vmode == 2.0:
-            dh -= 2.0 * vch[2] * vch[1] * dh_ref * dt
+            if vch[3] == 3.0:
+                dh -= (1.0 + 2.0 * vch[2]) * vch[1] * dh_ref * dt
+            else:
+                dh -= 2.0 * vch[2] * vch[1] * dh_ref * dt
         nav[11] = h + dh
     # attitude
     b0, b1, b2, b3 = _quat_rv(rx, ry, rz)

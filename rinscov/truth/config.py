@@ -41,6 +41,8 @@ from ..scenario import Scenario, ScenarioError, VehicleMotion
 from ..schemes import FusionTable, JointSchedule, Scheme
 
 VERTICAL_MODES = ("fixed", "free", "damped")
+VERTICAL_ORDERS = (2, 3)
+"""Orders of the damped vertical loop (``vertical_order``)."""
 ALGORITHMS = {"two-sample": 2, "three-sample": 3}
 """Strapdown algorithms (see :mod:`rinscov.truth.strapdown`)."""
 JsonValue: TypeAlias = dict[str, "JsonValue"] | list["JsonValue"] | str | int | float | bool | None
@@ -127,6 +129,11 @@ class TruthConfig:
         ``1 / w0`` of the damped loop.
     vertical_damping : float
         Damping ratio ``zeta`` of the damped loop.
+    vertical_order : {2, 3}
+        Order of the damped loop: 2, or 3 with the acceleration correction
+        ``a_c`` (``da_c/dt = w0**3 dh``, the closed loop ``(s + w0) (s**2 +
+        2 zeta w0 s + w0**2)``; see :func:`rinscov.truth._kernels.nav_step`).
+        Only with ``vertical = "damped"``.
     seed : int, numpy.random.SeedSequence or None
         Root of the noise streams (one spawned child per IMU); ``None`` draws
         fresh entropy, which the result records.
@@ -163,6 +170,7 @@ class TruthConfig:
     vertical: str = "fixed"
     vertical_time_constant: float = 100.0
     vertical_damping: float = 1.0 / math.sqrt(2.0)
+    vertical_order: int = 2
     seed: int | np.random.SeedSequence | None = None
     noise: bool = True
     quantum_gyro: float = 0.0
@@ -210,6 +218,11 @@ class TruthConfig:
             v = getattr(self, k)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not v > 0:
                 raise TruthConfigError(f"{k} must be a positive number, got {v!r}")
+        o = self.vertical_order
+        if isinstance(o, bool) or not isinstance(o, (int, np.integer)) or o not in VERTICAL_ORDERS:
+            raise TruthConfigError(f"vertical_order must be one of {VERTICAL_ORDERS}, got {o!r}")
+        if o != 2 and self.vertical != "damped":
+            raise TruthConfigError(f"vertical_order {o} needs vertical = 'damped', got {self.vertical!r}")
         if not isinstance(self.noise, bool):
             raise TruthConfigError(f"noise must be True or False, got {self.noise!r}")
         if not (self.seed is None or isinstance(self.seed, np.random.SeedSequence)
@@ -327,6 +340,7 @@ class TruthConfig:
                   duration=scenario.duration, motion=motion, vertical=mode,
                   vertical_time_constant=getattr(vch, "time_constant", 100.0),
                   vertical_damping=getattr(vch, "damping", 1.0 / math.sqrt(2.0)),
+                  vertical_order=getattr(vch, "order", 2),
                   initial_attitude_error=tuple(init.attitude), initial_velocity_error=tuple(init.velocity),
                   initial_position_error=tuple(init.position),
                   navigation=getattr(scenario, "navigation", Navigation()), log=getattr(scenario, "log", None))

@@ -74,9 +74,10 @@ class _Run:
             self.sstart, self.sw, self.sper = np.zeros(1), np.ones((1, 1)), 1e300
             C_bp0 = mount_C_bp(self.mounts, self.mst, self.ms, 0, 0.0)
         self.selst = np.zeros(2, dtype=np.int64)
-        # vertical channel (mode, w0, zeta), see _kernels.nav_step
-        self.vch = np.array([float(VERTICAL_MODES.index(config.vertical)), 1.0 / config.vertical_time_constant,
-                             config.vertical_damping])
+        # vertical channel (mode, w0, zeta, loop order, k3), see _kernels.nav_step
+        w0 = 1.0 / config.vertical_time_constant
+        self.vch = np.array([float(VERTICAL_MODES.index(config.vertical)), w0, config.vertical_damping,
+                             float(config.vertical_order), w0**3 if config.vertical_order == 3 else 0.0])
         self.nav = initial_state(config, self.vf, C_bp0)
         self._damping(config)
         self._prime()
