@@ -71,6 +71,9 @@ position = "10 m"
     assert sc.vehicle.heading == pytest.approx(math.pi / 2)
     assert sc.vehicle.roll_amplitude == pytest.approx(math.radians(5)) and not sc.vehicle.static
     assert sc.vertical.mode == "damped" and sc.vertical.time_constant == 200.0 and sc.vertical.damping == 0.8
+    assert sc.vertical.order == 2
+    third = load_scenario(write(tmp_path, head() + '\n[vertical]\nmode = "damped"\norder = 3\n'))
+    assert third.vertical.order == 3 and third.vertical.k3 == pytest.approx(1e-6)
     np.testing.assert_allclose(sc.initial.attitude, np.array([10, 10, 60]) * earth.ARCSEC)
     np.testing.assert_allclose(sc.initial.position, 10.0)
 
@@ -85,6 +88,11 @@ position = "10 m"
     (head(scheme='schedule = "{m}/schemes/joint_six_position.toml"'), r"members but 1 IMU sets"),
     (head("\n[vehicle]\nspeed = \"-3 m/s\"\n"), r"vehicle\.speed: vehicle speed must lie in \[0, 340\] m/s"),
     (head("\n[vertical]\nmode = \"baro\"\n"), r"vertical\.mode: vertical channel mode must be one of"),
+    (head("\n[vertical]\nmode = \"baro\"\norder = 3\n"), r"vertical\.mode: vertical channel mode must be one of"),
+    (head("\n[vertical]\nmode = \"damped\"\norder = 4\n"), r"vertical\.order: expected the integer 2 or 3"),
+    (head("\n[vertical]\nmode = \"damped\"\norder = true\n"), r"vertical\.order: expected the integer 2 or 3"),
+    (head("\n[vertical]\nmode = \"free\"\norder = 3\n"), r"vertical\.order: a loop order applies to mode = "),
+    (head("\n[vertical]\norder = 2\n"), r"vertical\.order: .* the mode is 'fixed'"),
     (head("\n[initial]\nattitude = \"1 m\"\n"), r"initial\.attitude: expected an angle"),
     (head("\n[wind]\nspeed = \"1 m/s\"\n"), r"unknown key\(s\) wind"),
     ("[scenario]\nname = \"t\"\n", r"exactly one of imu"),
