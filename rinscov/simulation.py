@@ -3,8 +3,8 @@
 
 Both layers describe the same vehicle (rest, or a rhumb line with attitude
 oscillation), the same mounts and fusion policy and the same ``fixed``
-(aided), ``free`` or ``damped`` (second-order depth/baro loop, its time
-constant and damping ratio) vertical channel.
+(aided), ``free`` or ``damped`` (second- or third-order depth/baro loop, its
+time constant, damping ratio and order) vertical channel.
 """
 import math
 from collections.abc import Callable

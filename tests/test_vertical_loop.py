@@ -158,7 +158,7 @@ def test_state_layout_after_the_lag_states():
 def test_vertical_block_has_the_designed_poles(form, tau, zeta):
     """Eigenvalues of F's vertical block (dv_U, dh, a_c).  The gains cancel
     the spherical gradient 2 g / R; the model's gravity gradient G = -dg/dh
-    of normal gravity differs by delta = G - 2 g / R (0.4 % of G), so the
+    of normal gravity differs by delta = G - 2 g / R (0.34 % of G at 30 deg), so the
     characteristic polynomial is D(s) - delta s exactly, and the poles are
     the designed p moved by the first-order shift delta p / D'(p) when they
     are distinct (zeta < 1).  The triple pole of zeta = 1 splits instead by
