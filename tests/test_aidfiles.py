@@ -259,7 +259,7 @@ def phases(*pairs):
      r"navigation\.phases\[1\]\.start: expected a time .* got '0' of dimension dimensionless"),
     ('[[navigation.phases]]\nhorizontal = "internal"\n', r"navigation\.phases\[1\]: missing key\(s\) start"),
     ('[[navigation.phases]]\nstart = "0 h"\nhorizontal = "internal"\nend = "1 h"\n',
-     r"navigation\.phases\[1\]: unknown key\(s\) end; allowed: horizontal, start"),
+     r"navigation\.phases\[1\]: unknown key\(s\) end; allowed: azimuth, horizontal, start"),
     ('[navigation.phases]\nstart = "0 h"\nhorizontal = "internal"\n',
      r"navigation\.phases: expected one or more \[\[navigation\.phases\]\] tables"),
     ('[navigation]\nphases = []\n', r"navigation\.phases: expected one or more \[\[navigation\.phases\]\] tables"),
@@ -269,7 +269,7 @@ def phases(*pairs):
     ('[navigation]\nhorizontal = "damped"\n', r"s\.toml: navigation\.horizontal: horizontal damping mode must be"),
     ('[navigation]\nhorizontal = 1\n', r"s\.toml: navigation\.horizontal: expected a string"),
     ('[navigation]\nhorizontal = "internal"\nvertical = "fixed"\n',
-     r"s\.toml: navigation: unknown key\(s\) vertical; allowed: external, horizontal, internal, phases"),
+     r"s\.toml: navigation: unknown key\(s\) vertical; allowed: azimuth, azimuth_loop, external, horizontal, internal, phases"),
     ('[navigation]\nhorizontal = "internal"\n[navigation.internal]\nlag_time = "2000 s"\n',
      r"s\.toml: navigation\.internal\.lag_time: internal damping: no network with damping ratio 0\.5 for "
      r"lag_time 2000 s; the largest lag time is 310\.4 s: give a lag_time at most that, or a smaller "
