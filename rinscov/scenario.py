@@ -41,7 +41,8 @@ Aiding (:class:`Aiding`)
 ------------------------
 Optional Kalman-filter aiding for :mod:`rinscov.linear.kalman`: periodic
 :class:`Measurement` updates (position fixes, zero velocity at mooring,
-depth) and the :class:`FilterModel` the filter assumes (by default the true
+depth, the velocity log / DVL) and the :class:`FilterModel` the filter
+assumes (by default the true
 model; otherwise a consider analysis gives the true covariance of the
 mismatched filter).  The free-inertial analyses ignore it.
 
@@ -249,17 +250,24 @@ class InitialErrors:
         return np.concatenate([self.attitude, self.velocity, self.position])
 
 
-AIDING_KINDS = ("position", "zero_velocity", "depth")
+AIDING_KINDS = ("position", "zero_velocity", "depth", "velocity_log")
 """Measurement kinds of :class:`Measurement`: ``position`` (east and north
 position, m), ``zero_velocity`` (the velocity of a vehicle at rest, m/s, east
 and north, and up when the vertical channel is not fixed), ``depth`` (the
-vertical position, m; needs a free or damped vertical channel)."""
+vertical position, m; needs a free or damped vertical channel),
+``velocity_log`` (the reading of the scenario's velocity log / DVL,
+:attr:`Scenario.log`, against the INS velocity resolved in the log frame,
+m/s, three axes; needs a log)."""
 FILTER_IGNORABLE = ("bias", "scale", "asym", "mis", "gm", "random_walk", "white")
 """Sensor-error kinds a filter model may leave out (:class:`FilterModel`),
 each for both triads or prefixed ``gyro_`` / ``accel_`` for one: the 3
 biases, symmetric and asymmetric scale factors, the 6 misalignments, the
 Gauss-Markov bias states, the rate / acceleration random walks and the white
 noise (ARW, VRW)."""
+LOG_IGNORABLE = ("log",)
+"""Velocity-log error kinds a filter model may leave out (never prefixed):
+``log``, all the log's error states (scale, misalignment, bias, sea
+current); the log's white noise stays, it is the measurement noise."""
 
 
 @dataclass(frozen=True)
@@ -269,18 +277,21 @@ class Measurement:
     Parameters
     ----------
     kind : one of :data:`AIDING_KINDS`
-    sigma : float, 1-sigma of the true measurement noise per axis, m
-        (position, depth) or m/s (zero velocity); independent between axes
-        and between updates
+    sigma : float or None, 1-sigma of the true measurement noise per axis, m
+        (position, depth) or m/s (zero velocity, velocity log); independent
+        between axes and between updates.  None only for ``velocity_log``:
+        the log's white-noise density over the interval, ``noise /
+        sqrt(interval)`` per log axis (the mean of white noise over the
+        interval, :func:`rinscov.linear.kalman.measurement_sigmas`)
     interval : float, s, time between updates
     start : float or None, s, time of the first update (None: one interval)
     end : float or None, s, no update after this time (None: none after the
         scenario's duration)
     filter_sigma : float or None, the noise sigma the filter assumes (None:
-        ``sigma``)
+        ``sigma``, or for a velocity log without ``sigma`` the derived values)
     """
     kind: str
-    sigma: float
+    sigma: float | None
     interval: float
     start: float | None = None
     end: float | None = None
@@ -289,15 +300,17 @@ class Measurement:
     def __post_init__(self) -> None:
         if self.kind not in AIDING_KINDS:
             raise ScenarioError(f"aiding measurement kind must be one of {AIDING_KINDS}, got {self.kind!r}")
+        optional = ("start", "end", "filter_sigma") + (("sigma",) if self.kind == "velocity_log" else ())
         for k in ("sigma", "interval", "start", "end", "filter_sigma"):
             v = getattr(self, k)
-            if v is None and k in ("start", "end", "filter_sigma"):
+            if v is None and k in optional:
                 continue
             if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v):
                 raise ScenarioError(f"aiding {self.kind} {k} must be a finite number, got {v!r}", key=k)
-        if not self.sigma > 0 or (self.filter_sigma is not None and not self.filter_sigma > 0):
+        bad_sigma = self.sigma is not None and not self.sigma > 0
+        if bad_sigma or (self.filter_sigma is not None and not self.filter_sigma > 0):
             raise ScenarioError(f"aiding {self.kind}: sigma and filter_sigma must be positive",
-                                key="sigma" if not self.sigma > 0 else "filter_sigma")
+                                key="sigma" if bad_sigma else "filter_sigma")
         if not self.interval > 0:
             raise ScenarioError(f"aiding {self.kind}: interval must be positive, got {self.interval:g} s",
                                 key="interval")
@@ -314,8 +327,9 @@ class Measurement:
         return self.interval if self.start is None else float(self.start)
 
     @property
-    def assumed_sigma(self) -> float:
-        """The noise sigma the filter uses, same unit as ``sigma``."""
+    def assumed_sigma(self) -> float | None:
+        """The noise sigma the filter uses, same unit as ``sigma`` (None:
+        derived from the log, as ``sigma``)."""
         return self.sigma if self.filter_sigma is None else self.filter_sigma
 
     def times(self, duration: float) -> FloatArray:
@@ -343,7 +357,8 @@ class FilterModel:
     sigma_scale : float, every stated sigma of those sets multiplied by it
     ignores : tuple of str, sensor-error kinds the filter does not model
         (:data:`FILTER_IGNORABLE`, optionally prefixed ``gyro_`` or
-        ``accel_``); they are zero in the filter's model
+        ``accel_``, and :data:`LOG_IGNORABLE`); they are zero in the
+        filter's model
     initial : InitialErrors or None, the initial 1-sigma the filter assumes
         (None: the scenario's)
     """
@@ -363,10 +378,13 @@ class FilterModel:
             raise ScenarioError(f"filter sigma_scale must be a finite number >= 0, got {v!r}", key="sigma_scale")
         ign = (self.ignores,) if isinstance(self.ignores, str) else tuple(self.ignores)
         for name in ign:
+            if name in LOG_IGNORABLE:
+                continue
             base = name.split("_", 1)[1] if name.startswith(("gyro_", "accel_")) else name
             if base not in FILTER_IGNORABLE:
                 raise ScenarioError(f"filter ignores {name!r}: expected one of {', '.join(FILTER_IGNORABLE)}, "
-                                    "optionally prefixed gyro_ or accel_", key="ignores")
+                                    f"optionally prefixed gyro_ or accel_, or {', '.join(LOG_IGNORABLE)}",
+                                    key="ignores")
         object.__setattr__(self, "ignores", ign)
         if self.initial is not None and not isinstance(self.initial, InitialErrors):
             raise ScenarioError("filter initial must be an InitialErrors")
@@ -379,6 +397,11 @@ class FilterModel:
     def ignored(self, sensor: str, kind: str) -> bool:
         """True when the filter leaves out ``kind`` of ``sensor`` ("gyro"/"accel")."""
         return kind in self.ignores or f"{sensor}_{kind}" in self.ignores
+
+    @property
+    def ignores_log(self) -> bool:
+        """True when the filter leaves out the velocity log's error states."""
+        return "log" in self.ignores
 
 
 @dataclass(frozen=True)
@@ -440,7 +463,8 @@ class Scenario:
     navigation : Navigation, the horizontal damping timeline and designs
         (:mod:`rinscov.damping`); undamped by default
     log : VelocityLog or None, the velocity log / DVL (:mod:`rinscov.aids`),
-        the reference of external damping
+        the reference of external damping and the sensor of ``velocity_log``
+        aiding
     """
     name: str
     imus: tuple[ImuErrors, ...]
@@ -573,6 +597,19 @@ class Scenario:
             if m.kind == "zero_velocity" and self.vehicle.speed != 0.0:
                 raise ScenarioError(f"scenario {self.name!r}: zero-velocity aiding needs a vehicle at rest "
                                     f"(speed is {self.vehicle.speed} m/s)")
+            if m.kind == "velocity_log":
+                if self.log is None:
+                    raise ScenarioError(f"scenario {self.name!r}: velocity-log aiding needs a velocity log "
+                                        "(the scenario's log); name one", key="log")
+                if m.sigma is None and not np.all(self.log.noise > 0):
+                    raise ScenarioError(f"scenario {self.name!r}: velocity-log aiding without sigma takes its "
+                                        f"noise from the log, whose noise density {self.log.noise} is zero on "
+                                        "some axis; give sigma", key="sigma")
+            if m.first > self.duration * (1.0 + 1e-12):
+                raise ScenarioError(f"scenario {self.name!r}: aiding {m.kind}: the first update at "
+                                    f"{m.first:g} s comes after the end of the run ({self.duration:g} s); "
+                                    f"give a shorter {'start' if m.start is not None else 'interval'}",
+                                    key="start" if m.start is not None else "interval")
 
     @cached_property
     def selector(self) -> Selector | None:

@@ -498,7 +498,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--allow-large", action="store_true", help="run even when the work estimate exceeds the limits")
     s.set_defaults(func=cmd_budget)
 
-    s = sub.add_parser("kalman", help="covariance analysis with aiding (position fixes, zero velocity, depth)")
+    s = sub.add_parser("kalman", help="covariance analysis with aiding (position fixes, zero velocity, depth, "
+                       "velocity log)")
     s.add_argument("scenario", help="scenario file with an [aiding] table")
     s.add_argument("--times", help="table times, e.g. 1h,24h,72h")
     s.add_argument("--fix-table", action="store_true", help="72 h error against the position-fix interval")

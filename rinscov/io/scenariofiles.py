@@ -50,6 +50,10 @@ Layout (every quantity a string with its unit; unknown keys are errors)::
     sigma = "0.5 m"
     interval = "1 s"
 
+    [aiding.velocity_log]  # the [aids.log] log / DVL, three log axes (needs [aids.log])
+    interval = "1 s"
+    sigma = "0.01 m/s"     # optional: default the log's noise / sqrt(interval) per axis
+
     [aiding.filter]        # the filter's model (consider analysis); default: the truth
     imus = ["../imu/other.toml"]   # or imu = "..."; default: the scenario's
     sigma_scale = 0.5
@@ -77,13 +81,15 @@ Layout (every quantity a string with its unit; unknown keys are errors)::
     period = "84.4 min"    # natural period (default: the Schuler period of the place)
 
     [aids.log]             # the velocity log / DVL: the reference of external damping
-    file = "../aids/em_log.toml"
+    file = "../aids/em_log.toml"   # and the sensor of [aiding.velocity_log]
 
 A measurement table may also be an array of tables (``[[aiding.position]]``)
 when one kind comes with several patterns.
 
 A ``[navigation]`` table names its mode (``horizontal`` or
-``[[navigation.phases]]``, not both); external damping needs ``[aids.log]``;
+``[[navigation.phases]]``, not both); external damping and
+``[aiding.velocity_log]`` need ``[aids.log]``; a measurement's first update
+must come before the end of the run;
 a given ``[navigation.internal]`` design must exist at the scenario's
 latitude (its lag time has an upper bound, see :mod:`rinscov.damping`).
 
@@ -122,7 +128,7 @@ _VERTICAL = ("mode", "time_constant", "damping")
 _INITIAL = {"attitude": "angle", "velocity": "speed", "position": "length"}
 _AIDING = AIDING_KINDS + ("filter",)
 _MEASUREMENT = ("sigma", "interval", "start", "end", "filter_sigma")
-_SIGMA_KIND = {"position": "length", "depth": "length", "zero_velocity": "speed"}
+_SIGMA_KIND = {"position": "length", "depth": "length", "zero_velocity": "speed", "velocity_log": "speed"}
 _FILTER = ("imu", "imus", "sigma_scale", "ignores", "initial")
 _TOP = ("scenario", "vehicle", "vertical", "initial", "aiding", "navigation", "aids")
 _NAVIGATION = ("horizontal", "phases", "internal", "external")
@@ -200,12 +206,12 @@ def load_scenario(path: str | os.PathLike[str], data: dict[str, Any] | None = No
         check_keys(data["initial"], _INITIAL, wi)
         ik = {k: at(parse_vector, v, _INITIAL[k], f"{wi}.{k}") for k, v in data["initial"].items()}
         kw["initial"] = build(InitialErrors, ik, wi)
-    if "aiding" in data:
-        kw["aiding"] = _aiding(path, data["aiding"], kw.get("vertical", VerticalChannel()),
-                               kw.get("vehicle", VehicleMotion()))
     log_key = f"{path}: aids.log"
     if "aids" in data:
         kw["log"] = _aids(path, data["aids"])
+    if "aiding" in data:
+        kw["aiding"] = _aiding(path, data["aiding"], kw.get("vertical", VerticalChannel()),
+                               kw.get("vehicle", VehicleMotion()), kw.get("log"), kw.get("duration", _DURATION))
     if "navigation" not in data:
         return build(Scenario, kw, w)
     nav, phase_keys = _navigation(path, data["navigation"])
@@ -277,8 +283,9 @@ def _navigation(path: str | os.PathLike[str], tab: dict[str, Any]) -> tuple[Navi
 
 
 def _aiding(path: str | os.PathLike[str], tab: dict[str, Any], vertical: VerticalChannel,
-            vehicle: VehicleMotion) -> Aiding:
-    """:class:`~rinscov.scenario.Aiding` from the ``[aiding]`` table."""
+            vehicle: VehicleMotion, log: VelocityLog | None, duration: float) -> Aiding:
+    """:class:`~rinscov.scenario.Aiding` from the ``[aiding]`` table (``log``
+    the scenario's velocity log or None, ``duration`` its run length, s)."""
     wa = f"{path}: aiding"
     check_keys(tab, _AIDING, wa)
     meas = []
@@ -292,15 +299,28 @@ def _aiding(path: str | os.PathLike[str], tab: dict[str, Any], vertical: Vertica
         if kind == "zero_velocity" and vehicle.speed != 0.0:
             raise ModelFileError(f"{wa}.zero_velocity: zero-velocity aiding needs a vehicle at rest "
                                  f"([vehicle] speed is {vehicle.speed:g} m/s)")
+        if kind == "velocity_log" and log is None:
+            raise ModelFileError(f"{wa}.velocity_log: velocity-log aiding needs the log's model; give one in "
+                                 "[aids.log] file = \"...\"")
         for j, item in enumerate(items):
             wm = f"{wa}.{kind}" + (f"[{j}]" if isinstance(tab[kind], list) else "")
-            check_keys(item, _MEASUREMENT, wm, required=("sigma", "interval"))
-            mk: dict[str, object] = {"kind": kind}
+            required = ("interval",) if kind == "velocity_log" else ("sigma", "interval")
+            check_keys(item, _MEASUREMENT, wm, required=required)
+            mk: dict[str, object] = {"kind": kind, "sigma": None}
             for k in _MEASUREMENT:
                 if k in item:
                     unit = _SIGMA_KIND[kind] if k in ("sigma", "filter_sigma") else "time"
                     mk[k] = at(parse, item[k], unit, f"{wm}.{k}")
-            meas.append(build(Measurement, mk, wm))
+            m = build(Measurement, mk, wm)
+            if m.first > duration * (1.0 + 1e-12):
+                k = "start" if m.start is not None else "interval"
+                raise ModelFileError(f"{wm}.{k}: the first update at {m.first:g} s comes after the end of the "
+                                     f"run ({duration:g} s); give a shorter {k} or a longer scenario.duration")
+            if kind == "velocity_log" and m.sigma is None and log is not None and not all(log.noise > 0):
+                raise ModelFileError(f"{wm}.sigma: without sigma the noise comes from the log's noise density, "
+                                     f"which is zero on some axis ({log.noise} m/s/sqrt(Hz) in "
+                                     f"{log.name!r}); give sigma, e.g. \"0.01 m/s\"")
+            meas.append(m)
     if not meas:
         raise ModelFileError(f"{wa}: no measurement table; give at least one of "
                              f"{', '.join('[aiding.' + k + ']' for k in AIDING_KINDS)}")

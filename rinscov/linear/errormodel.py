@@ -75,11 +75,25 @@ columns vE vN), ``P_h`` the horizontal projection and ``a = 1 - tau1/tau2``:
   scale v_n + [v_n x] C_nb mis + C_nb bias - c_n`` (:mod:`rinscov.aids`),
   and ``d dv/dt += -k1 D``, ``d psi/dt += -k2 Wv D``.
 
-Log states (sensor block, when some phase uses external damping):
+Log states (sensor block, when some phase uses external damping or the
+scenario's aiding has a ``velocity_log`` measurement):
 ``log.scale``, ``log.mis_{x,y,z}``, ``log.bias_{x,y,z}`` (constants) and,
 for a water-relative log with a current, ``log.current_E``,
 ``log.current_N`` (Gauss-Markov); the log's white noise is a nav noise
-source (``log.noise``).
+source (``log.noise``).  They drive the navigation only in external phases
+(zero input elsewhere); a velocity-log update observes them through
+:meth:`ErrorModel.log_measurement_map`.
+
+Velocity-log measurement (``docs/kalman.md``): the log reading minus the
+INS velocity resolved in the log frame with the computed attitude, ``y =
+v_log_l - C_hat_bn v_hat_n``, to first order (phi form, ``v_b = C_bn v_n``)::
+
+    y = -C_bn dv + C_bn [v_n x] phi + scale v_b + [v_b x] mis + bias - C_bn c_n + w
+
+and in the psi form (``phi = psi + M dr``, ``dv_phi = dv_psi + [v_n x] M
+dr``) the position terms cancel: ``y = -C_bn dv_psi + C_bn [v_n x] psi +
+...``, except, with the vertical channel fixed, for the up component of
+``[v_n x] M dr`` (the aided ``dv_phi_U`` is zero, :meth:`ErrorModel.psi_to_phi`).
 """
 import math
 from collections.abc import Callable
@@ -273,7 +287,8 @@ class ErrorModel:
                 else:
                     lay[sensor + "_gm"] = None
             self.imu_layout.append(lay)
-        self.log = sc.log if "external" in uses else None
+        measures_log = sc.aiding is not None and any(m.kind == "velocity_log" for m in sc.aiding.measurements)
+        self.log = sc.log if "external" in uses or measures_log else None
         self.log_layout: dict[str, slice | None] = {}
         if self.log is not None:
             self.log_layout["constants"] = slice(len(names), len(names) + len(LOG_CONSTANTS))
@@ -720,6 +735,35 @@ class ErrorModel:
             H[2, 8] = 1.0
             H[3:6, DV] = np.eye(3)
             H[6:9, PSI] = np.eye(3)
+        return H
+
+    def log_measurement_map(self, t: float = 0.0) -> FloatArray:
+        """(3, N) map from the state to the velocity-log residual ``y =
+        v_log_l - C_hat_bn v_hat_n`` at time t (m/s, log axes; without the
+        log's white noise), see the module docstring.
+
+        Rows are those of the log frame (x right, y forward, z up, turned by
+        the misalignment); ``C_bn`` is the vehicle attitude at t."""
+        if self.log is None:
+            raise ModelError("the model has no velocity log (the scenario names none, or neither damps "
+                             "with it nor measures it)")
+        C_bn = self._vehicle_C_nb(np.array([float(t)]))[0].T
+        v = self.trajectory.v_n
+        v_b = C_bn @ v
+        A = np.zeros((3, N_NAV))                 # in terms of the phi-form nav errors
+        A[:, PSI] = C_bn @ skew(v)
+        A[:, DV] = -C_bn
+        if self.vertical.mode == "fixed":
+            A[:, 5] = 0.0                        # the aided vertical velocity error is zero
+        H = np.zeros((3, self.n))
+        H[:, :N_NAV] = A @ self.psi_to_phi(t) if self.formulation == "psi" else A
+        c = cast(slice, self.log_layout["constants"])
+        H[:, c.start] = v_b
+        H[:, c.start + 1:c.start + 4] = skew(v_b)
+        H[:, c.start + 4:c.stop] = np.eye(3)
+        cur = self.log_layout["current"]
+        if cur is not None:
+            H[:, cur] = -C_bn[:, 0:2]
         return H
 
     # ------------------------------------------------------------ helpers

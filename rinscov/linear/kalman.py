@@ -16,6 +16,12 @@ Measurements (:class:`rinscov.scenario.Measurement`) observe rows of
 north position error (m), ``zero_velocity`` the velocity error of a vehicle
 at rest (m/s; east, north and, with a free or damped vertical channel, up),
 ``depth`` the vertical position error (m; free or damped channel only).
+``velocity_log`` observes the residual of the scenario's velocity log / DVL
+against the INS velocity resolved in the log frame with the computed
+attitude (m/s, three log axes; rows of
+:meth:`rinscov.linear.errormodel.ErrorModel.log_measurement_map`, rebuilt at
+every update because they follow the vehicle attitude), which sees the
+velocity and attitude errors and the log's own error states.
 
 Consider analysis
 -----------------
@@ -241,10 +247,15 @@ def filter_scenario(scenario: Scenario, filter_model: FilterModel | None = None)
     imus = fm.imus if fm.imus is not None else scenario.imus
     if len(imus) != scenario.n_imu:
         raise KalmanError(f"the filter model has {len(imus)} IMU sets, the scenario {scenario.n_imu}")
+    log = scenario.log
+    if log is not None and fm.ignores_log:      # no log error states in the filter's belief
+        log = replace(log, scale=0.0, misalignment=np.zeros(3), bias=np.zeros(3), current_sigma=0.0)
+    # the measurements stay (they decide which states the model carries), the filter is its own truth
+    aiding = None if scenario.aiding is None else Aiding(scenario.aiding.measurements)
     return replace(scenario, name=f"{scenario.name} (filter model)",
                    imus=tuple(_assumed_imu(i, fm) for i in imus),
                    initial=fm.initial if fm.initial is not None else scenario.initial,
-                   aiding=None)
+                   aiding=aiding, log=log)
 
 
 def embedding(true_model: ErrorModel, filter_model: ErrorModel) -> NDArray[np.int_]:
@@ -302,13 +313,37 @@ def embedding_matrix(true_model: ErrorModel, filter_model: ErrorModel) -> FloatA
 
 # =================================================================== updates
 def measured_rows(model: ErrorModel, kind: str) -> tuple[int, ...]:
-    """Output rows observed by a measurement ``kind`` in ``model``'s scenario."""
+    """Output rows observed by a measurement ``kind`` in ``model``'s scenario
+    (``velocity_log`` observes no output row: its rows are
+    :meth:`~rinscov.linear.errormodel.ErrorModel.log_measurement_map`)."""
+    if kind not in MEASURED_ROWS:
+        raise KalmanError(f"a {kind} measurement observes no output rows; its rows come from the error model")
     rows = MEASURED_ROWS[kind]
     if kind == "zero_velocity" and model.vertical.mode == "fixed":
         rows = rows[:2]
     if kind == "depth" and model.vertical.mode == "fixed":
         raise KalmanError("depth aiding needs a free or damped vertical channel")
     return rows
+
+
+def measurement_sigmas(m: Measurement, model: ErrorModel, assumed: bool = False) -> FloatArray:
+    """1-sigma of the noise of each row of measurement ``m`` in ``model``
+    (SI), the true one or (``assumed``) the one the filter uses.
+
+    A velocity-log measurement without ``sigma`` takes the mean of the log's
+    white noise over the update interval: density ``noise`` per log axis
+    (m/s/sqrt(Hz)) averaged over ``interval`` s has the standard deviation
+    ``noise / sqrt(interval)``."""
+    sig = m.assumed_sigma if assumed else m.sigma
+    if m.kind == "velocity_log":
+        if sig is not None:
+            return np.full(3, float(sig))
+        if model.log is None:
+            raise KalmanError("a velocity-log measurement needs the model's velocity log")
+        return np.asarray(model.log.noise, dtype=float) / math.sqrt(m.interval)
+    if sig is None:
+        raise KalmanError(f"a {m.kind} measurement needs a sigma")
+    return np.full(len(measured_rows(model, m.kind)), float(sig))
 
 
 def update_schedule(aiding: Aiding, duration: float) -> list[tuple[float, tuple[int, ...]]]:
@@ -362,9 +397,11 @@ class _Measurements:
         Hs, var = [], []
         for i in which:
             m = self.aiding.measurements[i]
-            rows = measured_rows(self.model, m.kind)
-            Hs.append(Hout[list(rows)])
-            var += [(m.assumed_sigma if assumed else m.sigma) ** 2] * len(rows)
+            if m.kind == "velocity_log":            # time-varying rows: built at the update time
+                Hs.append(self.model.log_measurement_map(t))
+            else:
+                Hs.append(Hout[list(measured_rows(self.model, m.kind))])
+            var += list(measurement_sigmas(m, self.model, assumed) ** 2)
         return np.vstack(Hs), np.diag(var)
 
     def record(self, t: float, which: Iterable[int], P_prior: FloatArray, P_post: FloatArray) -> UpdateRecord:
@@ -561,8 +598,9 @@ class KalmanResult:
     def _describe(self) -> str:
         parts = []
         for m in self.measurements:
-            unit = "m/s" if m.kind == "zero_velocity" else "m"
-            s = f"{m.kind} every {_fmt_time(m.interval)} (sigma {m.sigma:g} {unit}"
+            unit = "m/s" if m.kind in ("zero_velocity", "velocity_log") else "m"
+            sig = "from the log's noise density" if m.sigma is None else f"{m.sigma:g} {unit}"
+            s = f"{m.kind} every {_fmt_time(m.interval)} (sigma {sig}"
             if m.filter_sigma is not None:
                 s += f", filter assumes {m.filter_sigma:g} {unit}"
             s += f"; from {_fmt_time(m.first)}" + (f" to {_fmt_time(m.end)}" if m.end is not None else "") + ")"
