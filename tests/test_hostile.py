@@ -55,6 +55,7 @@ FIXES = model("scenarios", "paper_joint_fixes.toml")
 IMU1 = model("imu", "paper_imu1.toml")
 IMU2 = model("imu", "paper_imu2.toml")
 EM_LOG = model("aids", "em_log.toml")
+DVL = model("aids", "dvl.toml")
 
 ESTIMATE = (r"\bestimate", r"--allow-large")
 NO_FILE = (r"no such file|not found|does not exist|missing",)
@@ -501,6 +502,54 @@ NAVIGATION = [
 @pytest.mark.parametrize("case", NAVIGATION, ids=_ids(NAVIGATION))
 def test_validate_refuses_bad_damping_and_aids_sections(case, tmp_path, capsys):
     _validate_refuses(case, tmp_path, capsys)
+
+
+# ============================================================ velocity-log aiding
+def _dvl(table, log=DVL):
+    """An edit giving the sailing scenario (24 h) [aiding.velocity_log] = table, and [aids.log] = log."""
+    fns = [setk("aiding", {"velocity_log": table})]
+    if log is not None:
+        fns.append(setk("aids", {"log": {"file": log}}))
+    return edits(*fns)
+
+
+VELOCITY_LOG = [
+    FileCase("velocity-log-without-log", S, _dvl({"interval": "1 s"}, log=None), key="aiding.velocity_log",
+             want=(r"\[aids\.log\]", EXPECTED)),
+    FileCase("velocity-log-sigma-negative", S, _dvl({"interval": "1 s", "sigma": "-0.01 m/s"}),
+             key="aiding.velocity_log.sigma", want=(r"positive",)),
+    FileCase("velocity-log-sigma-zero", S, _dvl({"interval": "1 s", "sigma": "0 m/s"}),
+             key="aiding.velocity_log.sigma"),
+    FileCase("velocity-log-sigma-metres", S, _dvl({"interval": "1 s", "sigma": "0.01 m"}),
+             key="aiding.velocity_log.sigma"),
+    FileCase("velocity-log-sigma-density", S, _dvl({"interval": "1 s", "sigma": "0.01 m/s/sqrt(Hz)"}),
+             key="aiding.velocity_log.sigma"),
+    FileCase("velocity-log-filter-sigma-negative", S, _dvl({"interval": "1 s", "filter_sigma": "-1 cm/s"}),
+             key="aiding.velocity_log.filter_sigma"),
+    FileCase("velocity-log-interval-beyond-run", S, _dvl({"interval": "25 h"}),
+             key="aiding.velocity_log.interval", want=(r"after the end of the run", EXPECTED)),
+    FileCase("velocity-log-start-beyond-run", S, _dvl({"interval": "1 s", "start": "30 h"}),
+             key="aiding.velocity_log.start", want=(r"after the end of the run", EXPECTED)),
+    FileCase("velocity-log-interval-zero", S, _dvl({"interval": "0 s"}), key="aiding.velocity_log.interval"),
+    FileCase("velocity-log-interval-missing", S, _dvl({"sigma": "1 cm/s"}), key="aiding.velocity_log",
+             want=(r"missing", r"interval")),
+    FileCase("velocity-log-unknown-key", S, _dvl({"interval": "1 s", "beams": 4}), key="beams"),
+    FileCase("velocity-log-filter-ignores-gyro-log", S,
+             edits(_dvl({"interval": "1 s"}), setk("aiding.filter", {"ignores": ["gyro_log"]})),
+             key="aiding.filter.ignores"),
+    FileCase("velocity-log-1e-6-s", S, _dvl({"interval": "1e-6 s"}), want=ESTIMATE),
+]
+
+
+@pytest.mark.parametrize("case", VELOCITY_LOG, ids=_ids(VELOCITY_LOG))
+def test_validate_refuses_bad_velocity_log_aiding(case, tmp_path, capsys):
+    _validate_refuses(case, tmp_path, capsys)
+
+
+def test_kalman_refuses_velocity_log_without_log(tmp_path):
+    case = VELOCITY_LOG[0]
+    path = case.build(tmp_path)
+    check_refused(run_sub(["kalman", path, "--quiet"]), path=path, key=case.key, want=case.want)
 
 
 def test_validate_accepts_a_damped_scenario_with_a_log(tmp_path, capsys):
