@@ -269,7 +269,8 @@ def phases(*pairs):
     ('[navigation]\nhorizontal = "damped"\n', r"s\.toml: navigation\.horizontal: horizontal damping mode must be"),
     ('[navigation]\nhorizontal = 1\n', r"s\.toml: navigation\.horizontal: expected a string"),
     ('[navigation]\nhorizontal = "internal"\nvertical = "fixed"\n',
-     r"s\.toml: navigation: unknown key\(s\) vertical; allowed: azimuth, azimuth_loop, external, horizontal, internal, phases"),
+     r"s\.toml: navigation: unknown key\(s\) vertical; allowed: azimuth, azimuth_loop, external, horizontal, "
+     r"internal, phases"),
     ('[navigation]\nhorizontal = "internal"\n[navigation.internal]\nlag_time = "2000 s"\n',
      r"s\.toml: navigation\.internal\.lag_time: internal damping: no network with damping ratio 0\.5 for "
      r"lag_time 2000 s; the largest lag time is 310\.4 s: give a lag_time at most that, or a smaller "
