@@ -237,8 +237,8 @@ TIMELINE = (DampingPhase(0.0, "undamped"), DampingPhase(3600.0, "internal"), Dam
     ("paper_6pos_imu1", (DampingPhase(0.0, "internal"),)),
     ("paper_6pos_imu1", (DampingPhase(0.0, "external"),)),
     ("paper_joint", TIMELINE),
-    ("sailing_6pos_imu1", (DampingPhase(0.0, "external"),)),
-    ("sailing_6pos_imu1", TIMELINE),
+    pytest.param("sailing_6pos_imu1", (DampingPhase(0.0, "external"),), marks=pytest.mark.slow),
+    pytest.param("sailing_6pos_imu1", TIMELINE, marks=pytest.mark.slow),
 ])
 def test_damped_linear_model_matches_truth(name, phases):
     """Deterministic errors (IMU and log constants; no noise, no current),
@@ -260,6 +260,7 @@ def test_damped_linear_model_matches_truth(name, phases):
     assert np.max(np.abs(free.y[:, :2] - lin.y[:, :2])) > 10.0
 
 
+@pytest.mark.slow
 def test_psi_and_phi_forms_agree_damped_under_way():
     """Two formulations of the damped loops (the psi form needs the frame
     correction of the network state, dtheta_dot x v, radius derivatives
@@ -320,7 +321,7 @@ def test_azimuth_damping_needs_an_external_phase():
     assert e.value.key == "azimuth"
 
 
-@pytest.mark.parametrize("name", ["paper_6pos_imu1", "sailing_6pos_imu1"])
+@pytest.mark.parametrize("name", ["paper_6pos_imu1", pytest.param("sailing_6pos_imu1", marks=pytest.mark.slow)])
 def test_azimuth_damped_linear_model_matches_truth(name):
     """EM log (built-in), external from 0, the azimuth damped from 1 h, 8 h;
     measured 5 cm at rest, 0.9 m of 1300 m under way."""

@@ -221,6 +221,7 @@ def test_stationary_ground_log_is_a_constant_observed_n_times():
             assert abs(res.updates[k - 1].post_var[i] / want - 1.0) < foucault
 
 
+@pytest.mark.slow
 def test_dvl_bounds_the_position_error_under_way(files):
     """24 h, strapdown INS of IMU 1 with gyro biases of 0.01 deg/h (no
     rotation), 8 kn on 120 deg, small yaw/pitch/roll motion: free inertial
@@ -244,6 +245,7 @@ def test_dvl_bounds_the_position_error_under_way(files):
     assert res.horizontal_at(6 * H1) < res.horizontal_at(6 * H1, "unaided")
 
 
+@pytest.mark.slow
 def test_psi_and_phi_forms_agree_and_consider_ignoring_the_log(files):
     """Under way with roll, an EM log (water-relative, with current) every
     10 s: the psi and phi forms give the same aided covariance (to 1e-9 as
