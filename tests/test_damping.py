@@ -338,3 +338,18 @@ def test_azimuth_damped_linear_model_matches_truth(name):
     free = propagate_scenario(replace(sc, navigation=Navigation((DampingPhase(0.0, "external"),))), times=t,
                               covariance=False)
     assert np.max(np.abs(free.y[:, 8] - lin.y[:, 8])) > 1.0 * ARCSEC       # the azimuth loop acts
+
+
+def test_log_only_input_matrix_is_the_log_columns_of_the_full_one():
+    """``B(t, imus=False)`` (used by the nested noise quadrature when only
+    the current drives sensor states) is the full B's log columns and zero
+    elsewhere, under way with the IMUs rotating."""
+    sc = load(model("scenarios", "ship_joint_em_log.toml"))
+    m = ErrorModel(sc)
+    t = np.linspace(0.0, 3600.0, 97)
+    full, lo = m.B(t), m.B(t, imus=False)
+    c = m.log_columns
+    assert len(c) == 9 and np.any(full[..., c] != 0.0)
+    assert np.array_equal(lo[..., c], full[..., c])
+    rest = np.setdiff1d(np.arange(m.n_sensor), c)
+    assert not np.any(lo[..., rest]) and np.any(full[..., rest])

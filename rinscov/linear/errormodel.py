@@ -579,11 +579,20 @@ class ErrorModel:
             w = self.selector.weights(t)
         return np.stack(C_np), np.stack(w_ip), np.stack(f_p), w
 
-    def B(self, t: ArrayLike, kin: Kinematics | None = None) -> FloatArray:
-        """Sensor-to-navigation input matrix at times ``t``, (n, n_nav, n_sensor)."""
+    def B(self, t: ArrayLike, kin: Kinematics | None = None, imus: bool = True) -> FloatArray:
+        """Sensor-to-navigation input matrix at times ``t``, (n, n_nav, n_sensor).
+
+        ``imus=False`` leaves the IMU columns zero (and skips the IMU
+        kinematics): the log's columns alone, for callers that need no more."""
+        nn = self.n_nav
+        if not imus:
+            t = np.atleast_1d(np.asarray(t, dtype=float))
+            out = np.zeros((len(t), nn, self.n_sensor))
+            if self.log is not None:
+                self._log_inputs(t, out)
+            return self._finish_B(out)
         C_np, w_ip, f_p, w = self.kinematics(t) if kin is None else kin
         n = C_np.shape[1]
-        nn = self.n_nav
         out = np.zeros((n, nn, self.n_sensor))
         for k, lay in enumerate(self.imu_layout):
             wk = w[:, k][:, None, None]
@@ -596,6 +605,10 @@ class ErrorModel:
                     out[:, rows, gm.start - nn:gm.stop - nn] = sign * wk * C_np[k]
         if self.log is not None:
             self._log_inputs(np.atleast_1d(np.asarray(t, dtype=float)), out)
+        return self._finish_B(out)
+
+    def _finish_B(self, out: FloatArray) -> FloatArray:
+        """The fixed vertical channel and the loop rows of ``B`` (in place)."""
         if self.vertical.mode == "fixed":
             out[:, 5, :] = 0.0
         if self.lag is not None:
@@ -624,6 +637,12 @@ class ErrorModel:
             G[self.navigation.azimuth_at(t), 2, 1] -= self.kappa
         G[~ext] = 0.0
         return G, ext
+
+    @property
+    def log_columns(self) -> FloatArray:
+        """Indices (into the sensor block) of the log's states, (m,) int."""
+        nn = self.n_nav
+        return np.array([i - nn for i, name in enumerate(self.states) if name.startswith("log.")], dtype=int)
 
     def _log_inputs(self, t: FloatArray, out: FloatArray) -> None:
         """Columns of the log states in ``out`` (in place): ``G L`` with ``L``

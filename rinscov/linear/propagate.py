@@ -528,7 +528,8 @@ class Propagator:
             BS[ic] = cast(FloatArray, Bc)[:, None, None][..., cols]      # given with ic
         if len(iv):
             tv = (a[iv, None, None] + r[iv]).ravel()     # absolute times of the nested nodes
-            BS[iv] = model.B(tv)[..., cols].reshape(len(iv), nq, nq, self.nn, len(cols))
+            log_only = bool(np.all(np.isin(cols, model.log_columns)))     # e.g. the sea current alone
+            BS[iv] = model.B(tv, imus=not log_only)[..., cols].reshape(len(iv), nq, nq, self.nn, len(cols))
         E = self._expF(F, h[:, None, None] - r)                       # (K, q, q, nn, nn)
         EB = np.matmul(E, BS) * wr[..., None, None]                   # (K, q, q, 9, |cols|)
         return dict(cols=cols, s=s, r=r, EB=EB)
