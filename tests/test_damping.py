@@ -353,3 +353,22 @@ def test_log_only_input_matrix_is_the_log_columns_of_the_full_one():
     assert np.array_equal(lo[..., c], full[..., c])
     rest = np.setdiff1d(np.arange(m.n_sensor), c)
     assert not np.any(lo[..., rest]) and np.any(full[..., rest])
+
+
+@pytest.mark.parametrize("name", ["ship_joint_undamped", "ship_joint_internal", "ship_joint_em_log",
+                                  "submarine_joint_dvl"])
+def test_builtin_marine_scenarios_match_truth(name):
+    """Every built-in marine scenario, 2 h at 100 Hz, deterministic errors
+    (the issue's rule); the 72 h runs are scripts/bench_truth.py --linear
+    --only 'ship_*' (0.43 m of 5.3 km, 0.021 arcsec measured).  The
+    submarine's DVL is a Kalman measurement, which the truth does not run:
+    compared unaided."""
+    sc = load(model("scenarios", name + ".toml"))
+    sc = replace(sc, duration=2 * 3600.0, aiding=None)
+    cfg = config_from_scenario(sc, sample_rate=100.0, noise=False, output_interval=60.0)
+    t = np.arange(0.0, cfg.duration + 1e-9, 600.0)
+    lin = propagate_scenario(sc, times=t, covariance=False)
+    cc = cross_check(cfg, t, lin.y[:, :2], lin.y[:, 6:9], rtol=0.01, position_atol=10.0,
+                     attitude_atol=0.05 * ARCSEC)
+    assert cc.ok, cc.table()
+    assert np.max(np.abs(lin.y[:, :2])) > 20.0
