@@ -227,6 +227,21 @@ def test_truth_settles_to_the_closed_forms_at_the_equator():
         assert got == pytest.approx(want, rel=1e-4)
 
 
+
+def _matches_truth(sc):
+    """Deterministic linear prediction of ``sc`` checked against a noise-free
+    truth run with the paper scenarios' rule (position within 1 % or 10 m,
+    attitude within 1 % or 0.05 arcsec; 100 Hz under way, where the 10-s
+    sea-state motion needs it, 10 Hz at rest); returns (times, result)."""
+    rate = 100.0 if not sc.vehicle.static else 10.0
+    cfg = config_from_scenario(sc, sample_rate=rate, noise=False, output_interval=60.0)
+    t = np.arange(0.0, cfg.duration + 1e-9, 600.0)
+    lin = propagate_scenario(sc, times=t, covariance=False)
+    cc = cross_check(cfg, t, lin.y[:, :2], lin.y[:, 6:9], rtol=0.01, position_atol=10.0,
+                     attitude_atol=0.05 * ARCSEC)
+    assert cc.ok, cc.table()
+    return t, lin
+
 LOG = VelocityLog("test-log", scale=0.005, misalignment=[0.0, 0.0, 1e-3], bias=[0.02, 0.01, 0.0],
                   current_sigma=0.2, current_time=7200.0, noise=[0.05] * 3)
 TIMELINE = (DampingPhase(0.0, "undamped"), DampingPhase(3600.0, "internal"), DampingPhase(7200.0, "external"),
@@ -247,13 +262,7 @@ def test_damped_linear_model_matches_truth(name, phases):
     10-s sea-state motion needs it), 10 Hz at rest.  Mode switches included."""
     sc = replace(load(model("scenarios", name + ".toml")), navigation=Navigation(phases), log=LOG,
                  duration=6 * 3600.0)
-    rate = 100.0 if not sc.vehicle.static else 10.0
-    cfg = config_from_scenario(sc, sample_rate=rate, noise=False, output_interval=60.0)
-    t = np.arange(0.0, cfg.duration + 1e-9, 600.0)
-    lin = propagate_scenario(sc, times=t, covariance=False)
-    cc = cross_check(cfg, t, lin.y[:, :2], lin.y[:, 6:9], rtol=0.01, position_atol=10.0,
-                     attitude_atol=0.05 * ARCSEC)
-    assert cc.ok, cc.table()
+    t, lin = _matches_truth(sc)
     assert np.max(np.abs(lin.y[:, :2])) > 100.0
     # the damping changes the answer (the comparison is not of two undamped runs)
     free = propagate_scenario(replace(sc, navigation=Navigation()), times=t, covariance=False)
@@ -328,13 +337,7 @@ def test_azimuth_damped_linear_model_matches_truth(name):
     sc = replace(load(model("scenarios", name + ".toml")), log=load(model("aids", "em_log.toml")),
                  navigation=Navigation((DampingPhase(0.0, "external"), DampingPhase(3600.0, "external", "damped"))),
                  duration=8 * 3600.0)
-    rate = 100.0 if not sc.vehicle.static else 10.0
-    cfg = config_from_scenario(sc, sample_rate=rate, noise=False, output_interval=60.0)
-    t = np.arange(0.0, cfg.duration + 1e-9, 600.0)
-    lin = propagate_scenario(sc, times=t, covariance=False)
-    cc = cross_check(cfg, t, lin.y[:, :2], lin.y[:, 6:9], rtol=0.01, position_atol=10.0,
-                     attitude_atol=0.05 * ARCSEC)
-    assert cc.ok, cc.table()
+    t, lin = _matches_truth(sc)
     free = propagate_scenario(replace(sc, navigation=Navigation((DampingPhase(0.0, "external"),))), times=t,
                               covariance=False)
     assert np.max(np.abs(free.y[:, 8] - lin.y[:, 8])) > 1.0 * ARCSEC       # the azimuth loop acts
@@ -365,10 +368,5 @@ def test_builtin_marine_scenarios_match_truth(name):
     compared unaided."""
     sc = load(model("scenarios", name + ".toml"))
     sc = replace(sc, duration=2 * 3600.0, aiding=None)
-    cfg = config_from_scenario(sc, sample_rate=100.0, noise=False, output_interval=60.0)
-    t = np.arange(0.0, cfg.duration + 1e-9, 600.0)
-    lin = propagate_scenario(sc, times=t, covariance=False)
-    cc = cross_check(cfg, t, lin.y[:, :2], lin.y[:, 6:9], rtol=0.01, position_atol=10.0,
-                     attitude_atol=0.05 * ARCSEC)
-    assert cc.ok, cc.table()
+    _, lin = _matches_truth(sc)
     assert np.max(np.abs(lin.y[:, :2])) > 20.0

@@ -910,10 +910,9 @@ def remap_history(nav, dx, dy, dz, w0x, w0y, w0z, h):
 
 # ------------------------------------------------------------ recording
 @njit(**_JIT)
-def record(out, r, t, mode, kind, vf, nav, truth, mst, ms, mint, pc, geo, scratch):
-    """Errors of the navigation state ``nav`` against the truth at ``t``
-    into row ``r`` of ``out``; ``scratch`` (4, 3, 3)."""
-    Ct, Cc, Cm, E = scratch[0], scratch[1], scratch[2], scratch[3]
+def true_cnb(t, kind, vf, Ct):
+    """The true body attitude ``C_nb`` at ``t`` into ``Ct`` (3, 3): the
+    oscillating motion's (``kind`` 2) or the constant one."""
     if kind == 2:
         H, P, R, _, _, _ = euler(vf, t)
         cnb_euler(H, P, R, vf, VF_CB)
@@ -923,6 +922,14 @@ def record(out, r, t, mode, kind, vf, nav, truth, mst, ms, mint, pc, geo, scratc
     for i in range(3):
         for j in range(3):
             Ct[i, j] = vf[o + 3 * i + j]
+
+
+@njit(**_JIT)
+def record(out, r, t, mode, kind, vf, nav, truth, mst, ms, mint, pc, geo, scratch):
+    """Errors of the navigation state ``nav`` against the truth at ``t``
+    into row ``r`` of ``out``; ``scratch`` (4, 3, 3)."""
+    Ct, Cc, Cm, E = scratch[0], scratch[1], scratch[2], scratch[3]
+    true_cnb(t, kind, vf, Ct)
     quat_to_dcm(nav[0], nav[1], nav[2], nav[3], Cm)
     if mode == 0:
         # C_nb = C_np C_pb, C_pb from the encoder of IMU 0
@@ -989,15 +996,7 @@ def log_reference(t, mode, kind, vf, nav, lgp, lgs, mst, ms, mint, pc, geo, scra
     the log reading at ``t``: ``C_hat_nb [(1 + scale) (I - [mis x]) C_bn (v_n
     - c_n) + bias + w]`` with the navigator's own attitude."""
     Ct, Cm, E = scratch[0], scratch[1], scratch[2]
-    if kind == 2:
-        H, P, R, _, _, _ = euler(vf, t)
-        cnb_euler(H, P, R, vf, VF_CB)
-        o = VF_CB
-    else:
-        o = VF_CNB
-    for i in range(3):
-        for j in range(3):
-            Ct[i, j] = vf[o + 3 * i + j]
+    true_cnb(t, kind, vf, Ct)
     wE, wN, wU = vf[VF_VEH + 7], vf[VF_VEH + 8], vf[VF_VEH + 9]
     if lgp[LG_WATER] != 0.0:
         wE -= lgs[0]
