@@ -13,6 +13,8 @@ with 50 runs failed once (internal damping, 2 h: mean NEES / 4 = 1.24, 2.4
 sigma of its sampling spread); 200 runs of the same scenario (seed 77) gave
 0.95 to 1.05 at every output and RMS / sigma within 7 % for every state, so
 the pair is consistent and the run count was raised to 100 (the seed kept).
+That 2 h version passed; CI runs 1 h (checks at 30 min and 1 h, two
+damping time constants), which passed too, to keep CI under 15 minutes.
 """
 from dataclasses import replace
 
@@ -29,7 +31,7 @@ from rinscov.truth.consistency import nees
 from conftest import model
 
 N_RUNS = 100
-HOURS = 2.0
+HOURS = 1.0
 STATES = [0, 1, 3, 4]           # position E N, velocity E N (truth and OUTPUTS order)
 
 
