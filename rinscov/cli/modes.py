@@ -62,9 +62,9 @@ def _damped_table(sc: Scenario) -> str:
              f"{'time constant (min)':>20s}"]
     for mode, rows in damped_modes(sc):
         for r in rows:
-            per = "real pole" if math.isinf(r.period) else f"{r.period / 60:.2f}"
-            tc = "undamped" if math.isinf(r.time_constant) else f"{r.time_constant / 60:.2f}"
-            lines.append(f"  {mode:<16s} {abs(r.eigenvalue):16.5e} {per:>13s} {r.damping:14.4f} {tc:>20s}")
+            per = "real pole" if r.real else f"{r.oscillation_period / 60:.2f}"
+            tc = "undamped" if abs(r.damping) < 1e-9 else f"{r.time_constant / 60:.2f}"
+            lines.append(f"  {mode:<16s} {r.natural_frequency:16.5e} {per:>13s} {r.damping:14.4f} {tc:>20s}")
     lines.append("  (the Foucault coupling splits each damped Schuler pair in two that share the designed "
                  "damping on average; see docs/damping.md)")
     return "\n".join(lines)

@@ -329,6 +329,17 @@ class Pole:
         """True for a real pole."""
         return self.value.imag == 0.0
 
+    @classmethod
+    def of(cls, p: complex, tiny: float = 1e-12) -> "Pole":
+        """The pole ``p`` (rad/s) with its derived quantities; an imaginary
+        part below ``tiny`` of ``|p|`` counts as zero (a real pole)."""
+        w = abs(p)
+        im = float(p.imag) if abs(p.imag) > tiny * max(w, 1e-300) else 0.0
+        re = float(p.real)
+        return cls(complex(re, im), -re / w + 0.0 if w > 0 else 0.0, float(w),
+                   2.0 * math.pi / w if w > 0 else math.inf, 2.0 * math.pi / abs(im) if im else math.inf,
+                   1.0 / abs(re) if re else math.inf)
+
 
 def poles(mode: str, navigation: Navigation, omega_s: float, g: float) -> list[Pole]:
     """Poles of the loop (without the position integrator) with damping
@@ -348,14 +359,8 @@ def poles(mode: str, navigation: Navigation, omega_s: float, g: float) -> list[P
     """
     import control
     sys = interconnection(mode, navigation, omega_s, g, position=False)
-    wn, zeta, ps = control.damp(sys, doprint=False)
-    out = []
-    for w, z, pv in zip(np.asarray(wn, float), np.asarray(zeta, float), np.asarray(ps, complex)):
-        im = float(pv.imag) if abs(pv.imag) > 1e-12 * max(float(w), 1e-300) else 0.0
-        re = float(pv.real)
-        value = complex(re, im)
-        out.append(Pole(value, float(z) + 0.0, float(w), 2.0 * math.pi / float(w) if w > 0 else math.inf,
-                        2.0 * math.pi / abs(im) if im else math.inf, 1.0 / abs(re) if re else math.inf))
+    _, _, ps = control.damp(sys, doprint=False)
+    out = [Pole.of(complex(pv)) for pv in np.asarray(ps, complex)]
     out.sort(key=lambda q: (q.real, q.natural_frequency, -q.value.imag))
     return out
 

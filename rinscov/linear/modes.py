@@ -51,6 +51,7 @@ if TYPE_CHECKING:
     import control
 
     from ..scenario import Scenario
+    from .loops import Pole
 
 
 class ModesError(SchemeError):
@@ -356,41 +357,23 @@ def _fmt_period(p: float) -> str:
 
 
 # ------------------------------------------------------------ damped modes
-@dataclass(frozen=True)
-class LoopMode:
-    """One eigenvalue (or complex pair) of a navigation block.
-
-    ``frequency`` rad/s (imaginary part, 0 for a real pole), ``period`` s
-    (inf for a real pole), ``damping`` ratio ``-Re / |lambda|``,
-    ``time_constant`` s (``1 / |Re|``, inf when undamped)."""
-    eigenvalue: complex
-    frequency: float
-    period: float
-    damping: float
-    time_constant: float
-
-
-def loop_modes(F: ArrayLike, tiny: float = 1e-9) -> list[LoopMode]:
-    """The modes of a navigation block ``F`` (n, n): one entry per real
-    eigenvalue and per complex pair (positive imaginary part), slowest
-    first; eigenvalues with ``|lambda| < tiny`` (rad/s) are left out (the
-    integrators of position and azimuth)."""
+def loop_modes(F: ArrayLike, tiny: float = 1e-9) -> list["Pole"]:
+    """The modes of a navigation block ``F`` (n, n) as
+    :class:`rinscov.linear.loops.Pole`: one per real eigenvalue and per
+    complex pair (positive imaginary part), slowest first; eigenvalues with
+    ``|lambda| < tiny`` (rad/s) are left out (the integrators of position
+    and azimuth)."""
+    from .loops import Pole
     ev = np.linalg.eigvals(np.asarray(F, dtype=float))
-    out = []
-    for lam in ev:
-        if abs(lam) < tiny or lam.imag < -tiny * 1e-3:
-            continue
-        w = float(lam.imag) if lam.imag > tiny * 1e-3 else 0.0
-        re = float(lam.real)
-        out.append(LoopMode(complex(lam), w, 2.0 * math.pi / w if w > 0 else math.inf,
-                            -re / abs(lam), 1.0 / abs(re) if abs(re) > tiny * 1e-3 else math.inf))
-    return sorted(out, key=lambda m: abs(m.eigenvalue))
+    keep = [lam for lam in ev if abs(lam) >= tiny and lam.imag >= -tiny * 1e-3]
+    return sorted((Pole.of(complex(lam), tiny * 1e-3 / max(abs(lam), 1e-300)) for lam in keep),
+                  key=lambda p: p.natural_frequency)
 
 
-def damped_modes(scenario: "Scenario") -> list[tuple[str, list[LoopMode]]]:
+def damped_modes(scenario: "Scenario") -> list[tuple[str, list["Pole"]]]:
     """The modes of the scenario's navigation block at t = 0 for each
     horizontal damping mode its timeline uses (in order of first use):
-    ``[(mode, [LoopMode, ...]), ...]``."""
+    ``[(mode, [Pole, ...]), ...]`` (:func:`loop_modes`)."""
     from dataclasses import replace
 
     from ..damping import DampingPhase
