@@ -10,6 +10,10 @@ from rinscov.report import paper
 
 from browser import chromium_path
 
+# The report build (~90 s) is the slowest fixture: make test runs it, make
+# test-floors (library floors, not the report's numbers) does not.
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def report(paper_report):
