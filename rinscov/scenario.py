@@ -129,6 +129,84 @@ class ScenarioError(RinscovError):
     """A scenario that cannot be analysed; the message says why."""
 
 
+MAX_LEVER_ARM = 500.0
+"""Largest lever-arm component accepted, m (a ship's length)."""
+
+
+@dataclass(frozen=True)
+class LeverArms:
+    """Where the sensors sit in the vehicle frame b (right, forward, up), m.
+
+    The navigation solution refers to the origin of b, the vehicle's
+    navigation reference point; the vehicle's attitude oscillation turns about
+    it.  ``imus[k]`` is the centre of rotation of IMU ``k``'s mount (its
+    accelerometers sense the specific force there, ``f_b + alpha x l + omega
+    x (omega x l)``, ``omega = omega_ib_b``, ``alpha`` its rate), ``log`` the
+    log / DVL transducer (it senses the velocity of its own point, ``v_b +
+    omega_eb_b x l``).  See ``docs/lever_arms.md``.
+
+    Parameters
+    ----------
+    imus : tuple of (3,) arrays, m, one per IMU of the scenario (or empty:
+        every IMU at the reference point)
+    log : (3,) array, m
+    compensated : bool
+        True (default): the navigation compensates every lever arm with its
+        surveyed value (the numbers above), so only the survey error is
+        left; False: it assumes every sensor at the reference point (the
+        paper's one-point fusion), so the whole lever arm is an error.
+    sigma : float, m, 1-sigma per axis of the survey error of every lever
+        arm (independent random constants; 0: the survey is exact)
+    """
+    imus: tuple[FloatArray, ...] = ()
+    log: FloatArray = field(default_factory=lambda: np.zeros(3))
+    compensated: bool = True
+    sigma: float = 0.0
+
+    def __post_init__(self) -> None:
+        arms = tuple(vector3(a, f"lever arm of IMU {k + 1}", ScenarioError) for k, a in enumerate(self.imus))
+        object.__setattr__(self, "imus", arms)
+        object.__setattr__(self, "log", vector3(self.log, "lever arm of the log", ScenarioError))
+        for k, a in [(f"imu{k + 1}", a) for k, a in enumerate(arms)] + [("log", self.log)]:
+            if np.max(np.abs(a)) > MAX_LEVER_ARM:
+                raise ScenarioError(f"lever arm {k} must stay within {MAX_LEVER_ARM:g} m of the reference point "
+                                    f"on every axis, got {np.max(np.abs(a)):g} m", key=k)
+        if not isinstance(self.compensated, bool):
+            raise ScenarioError(f"lever-arm compensated must be true or false, got {self.compensated!r}",
+                                key="compensated")
+        v = self.sigma
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+            raise ScenarioError(f"lever-arm sigma must be a non-negative length, got {v!r}", key="sigma")
+        object.__setattr__(self, "sigma", float(v))
+
+    def imu(self, k: int) -> FloatArray:
+        """True lever arm of IMU ``k`` (0-based), m, (3,)."""
+        return self.imus[k] if k < len(self.imus) else np.zeros(3)
+
+    def compensation(self, k: int | None) -> FloatArray:
+        """The lever arm the navigation compensates for IMU ``k`` (None: the
+        log), m, (3,): the surveyed value, or zero when not compensated."""
+        arm = self.log if k is None else self.imu(k)
+        return arm if self.compensated else np.zeros(3)
+
+    def error(self, k: int | None) -> FloatArray:
+        """Deterministic lever-arm error ``l - l_hat`` of IMU ``k`` (None:
+        the log), m, (3,): zero when compensated, the lever arm otherwise."""
+        arm = self.log if k is None else self.imu(k)
+        return np.zeros(3) if self.compensated else arm
+
+    @property
+    def present(self) -> bool:
+        """True when some lever arm is non-zero."""
+        return any(np.any(a != 0) for a in self.imus) or bool(np.any(self.log != 0))
+
+    @property
+    def has_error(self) -> bool:
+        """True when the navigation is left with a lever-arm error (the
+        error states of the linear model exist)."""
+        return self.sigma > 0 or (not self.compensated and self.present)
+
+
 @dataclass(frozen=True)
 class VehicleMotion:
     """Nominal vehicle motion (see the module docstring).
@@ -229,6 +307,25 @@ class VehicleMotion:
         w = np.stack([cR * a[:, 0] - sR * a[:, 2], a[:, 1], sR * a[:, 0] + cR * a[:, 2]], axis=1)
         w[:, 1] += dR
         return C, w
+
+    def angular_acceleration(self, t: ArrayLike) -> FloatArray:
+        """``d omega_nb_b / dt`` (n, 3), rad/s^2: the time derivative of
+        :meth:`attitude`'s ``omega_nb_b = [cR dP + sR cP dH, dR - sP dH,
+        sR dP - cR cP dH]``, with the Euler angles' second derivatives
+        ``-a w^2 sin(w t + phase)``."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        H, P, R, dH, dP, dR = self.euler(t)
+        dd = []
+        for a, T, ph in ((self.yaw_amplitude, self.yaw_period, self.yaw_phase),
+                         (self.pitch_amplitude, self.pitch_period, self.pitch_phase),
+                         (self.roll_amplitude, self.roll_period, self.roll_phase)):
+            w = 2.0 * math.pi / T
+            dd.append(-a * w * w * np.sin(w * t + ph))
+        ddH, ddP, ddR = dd
+        cP, sP, cR, sR = np.cos(P), np.sin(P), np.cos(R), np.sin(R)
+        return np.stack([-sR * dR * dP + cR * ddP + cR * dR * cP * dH - sR * sP * dP * dH + sR * cP * ddH,
+                         ddR - cP * dP * dH - sP * ddH,
+                         cR * dR * dP + sR * ddP + sR * dR * cP * dH + cR * sP * dP * dH - cR * cP * ddH], axis=1)
 
 
 @dataclass(frozen=True)
@@ -520,6 +617,8 @@ class Scenario:
     log : VelocityLog or None, the velocity log / DVL (:mod:`rinscov.aids`),
         the reference of external damping and the sensor of ``velocity_log``
         aiding
+    lever_arms : LeverArms, where the IMUs and the log sit (all at the
+        reference point by default)
     """
     name: str
     imus: tuple[ImuErrors, ...]
@@ -541,6 +640,7 @@ class Scenario:
     aiding: Aiding | None = None
     navigation: Navigation = field(default_factory=Navigation)
     log: VelocityLog | None = None
+    lever_arms: LeverArms = field(default_factory=LeverArms)
 
     def __post_init__(self) -> None:
         imus = tuple(self.imus) if not isinstance(self.imus, ImuErrors) else (self.imus,)
@@ -613,6 +713,15 @@ class Scenario:
         if self.aiding is not None:
             self._check_aiding()
         self._check_navigation()
+        self._check_lever_arms()
+
+    def _check_lever_arms(self) -> None:
+        la = self.lever_arms
+        if not isinstance(la, LeverArms):
+            raise ScenarioError(f"scenario {self.name!r}: lever_arms must be a LeverArms", key="lever_arm")
+        if len(la.imus) > len(self.imus):
+            raise ScenarioError(f"scenario {self.name!r}: lever arms are given for {len(la.imus)} IMUs but the "
+                                f"scenario has {len(self.imus)}", key=f"imu{len(la.imus)}")
 
     def _check_navigation(self) -> None:
         nav = self.navigation
