@@ -24,6 +24,13 @@ Layout (every quantity a string with its unit; unknown keys are errors)::
     yaw_period = "12 s"
     yaw_phase = "0 deg"    # likewise pitch_* and roll_*
 
+    [vehicle.lever_arm]    # optional; every sensor at the reference point by default
+    imu1 = ["0.5 m", "-2 m", "1 m"]   # IMU 1's centre of rotation in b (right, forward, up)
+    imu2 = ["-0.5 m", "-2 m", "1 m"]
+    log = ["0 m", "10 m", "-6 m"]     # the log / DVL transducer (needs [aids.log])
+    compensated = true     # the navigation compensates the surveyed arms (false: one-point fusion)
+    sigma = "5 mm"         # 1-sigma per axis of the survey error (error states when > 0)
+
     [vertical]             # optional; fixed (height aided) by default
     mode = "damped"
     time_constant = "100 s"
@@ -116,6 +123,7 @@ from ..scenario import (
     Aiding,
     FilterModel,
     InitialErrors,
+    LeverArms,
     Measurement,
     Scenario,
     VehicleMotion,
@@ -145,6 +153,41 @@ _DESIGNS = {"internal": (InternalNetwork, {"damping": "ratio", "lag_time": "time
             "azimuth_loop": (AzimuthDamping, {"time_constant": "time"})}
 _DESIGN_FIELD = {"internal": "internal", "external": "external", "azimuth_loop": "azimuth"}
 _DURATION = next(f.default for f in dataclasses.fields(Scenario) if f.name == "duration")
+
+
+def _lever_arms(tab: object, n_imu: int, has_log: bool, where: str) -> LeverArms:
+    """``[vehicle.lever_arm]`` -> :class:`LeverArms` (keys imu1.., log, compensated, sigma)."""
+    imu_keys = tuple(f"imu{k + 1}" for k in range(n_imu))
+    if isinstance(tab, dict):
+        extra = [k for k in tab if k.startswith("imu") and k not in imu_keys and k[3:].isdigit()]
+        if extra:
+            raise ModelFileError(f"{where}.{extra[0]}: the scenario has {n_imu} IMU{'s' if n_imu > 1 else ''} "
+                                 f"({', '.join(imu_keys)})")
+    check_keys(tab, imu_keys + ("log", "compensated", "sigma"), where)
+    assert isinstance(tab, dict)
+    kw: dict[str, Any] = {}
+
+    def arm(key: str) -> Any:
+        v = tab[key]
+        if not isinstance(v, list):
+            raise ModelFileError(f"{where}.{key}: expected 3 lengths [right, forward, up] such as "
+                                 "[\"0.5 m\", \"-2 m\", \"1 m\"]")
+        return at(parse_vector, v, "length", f"{where}.{key}")
+    given = [k for k in imu_keys if k in tab]
+    if given:
+        kw["imus"] = tuple(arm(k) if k in tab else [0.0, 0.0, 0.0] for k in imu_keys)
+    if "log" in tab:
+        if not has_log:
+            raise ModelFileError(f"{where}.log: a log lever arm needs a log; name one in [aids.log] file = \"...\"")
+        kw["log"] = arm("log")
+    if "compensated" in tab:
+        if not isinstance(tab["compensated"], bool):
+            raise ModelFileError(f"{where}.compensated: expected true or false")
+        kw["compensated"] = tab["compensated"]
+    if "sigma" in tab:
+        kw["sigma"] = at(parse, tab["sigma"], "length", f"{where}.sigma")
+    keys = {k: f"{where}.{k}" for k in imu_keys + ("log", "compensated", "sigma")}
+    return build(LeverArms, kw, where, keys)
 
 
 def load_scenario(path: str | os.PathLike[str], data: dict[str, Any] | None = None) -> Scenario:
@@ -195,9 +238,13 @@ def load_scenario(path: str | os.PathLike[str], data: dict[str, Any] | None = No
         kw["gauss_markov"] = head["gauss_markov"]
     if "vehicle" in data:
         wv = f"{path}: vehicle"
-        check_keys(data["vehicle"], _VEHICLE, wv)
-        vk = {k: at(parse, v, _VEHICLE[k], f"{wv}.{k}") for k, v in data["vehicle"].items()}
+        check_keys(data["vehicle"], tuple(_VEHICLE) + ("lever_arm",), wv)
+        vk = {k: at(parse, v, _VEHICLE[k], f"{wv}.{k}") for k, v in data["vehicle"].items() if k != "lever_arm"}
         kw["vehicle"] = build(VehicleMotion, vk, wv)
+        if "lever_arm" in data["vehicle"]:
+            kw["lever_arms"] = _lever_arms(data["vehicle"]["lever_arm"], len(imus),
+                                           isinstance(data.get("aids"), dict) and "log" in data["aids"],
+                                           f"{wv}.lever_arm")
     if "vertical" in data:
         wz = f"{path}: vertical"
         tab = data["vertical"]

@@ -333,6 +333,20 @@ class ErrorModel:
                 decay += [1.0 / self.log.current_time] * 2
             else:
                 self.log_layout["current"] = None
+        self.lever_arms = sc.lever_arms
+        self.lever_layout: list[slice] = []
+        """Per IMU, the slice of ``imu{k}.lever_{x,y,z}`` (empty without lever-arm errors)."""
+        self.lever_log: slice | None = None
+        """Slice of ``log.lever_{x,y,z}`` (None without lever-arm errors or without a log)."""
+        if self.lever_arms.has_error:
+            first = len(names)
+            for k in range(sc.n_imu):
+                self.lever_layout.append(slice(len(names), len(names) + 3))
+                names += [f"imu{k + 1}.lever_{a}" for a in "xyz"]
+            if self.log is not None:
+                self.lever_log = slice(len(names), len(names) + 3)
+                names += [f"log.lever_{a}" for a in "xyz"]
+            decay += [0.0] * (len(names) - first)
         self.states = tuple(names)
         self.index = {n: i for i, n in enumerate(self.states)}
         self.n = len(self.states)
@@ -561,7 +575,10 @@ class ErrorModel:
         else:
             C_nb, w_nb = self.vehicle.attitude(t)
         w_ib_b = np.einsum("nji,nj->ni", C_nb, w_ie + w_en) + w_nb
-        C_np, w_ip, f_p = [], [], []
+        L_b = self._lever_matrix(t, C_nb, w_ib_b, w_nb) if self.lever_arms.present else None
+        C_np: list[FloatArray] = []
+        w_ip: list[FloatArray] = []
+        f_p: list[FloatArray] = []
         for tl in self.timelines:
             if tl is None:
                 C_bp = np.broadcast_to(np.eye(3), (n, 3, 3))
@@ -572,12 +589,39 @@ class ErrorModel:
             Cnp = np.einsum("nij,njk->nik", C_nb, C_bp)
             C_np.append(Cnp)
             w_ip.append(np.einsum("nji,nj->ni", C_bp, w_ib_b) + w_bp)
-            f_p.append(np.einsum("nji,nj->ni", Cnp, f_n))
+            fp = np.einsum("nji,nj->ni", Cnp, f_n)
+            arm = self.lever_arms.imu(len(f_p))
+            if L_b is not None and np.any(arm != 0):
+                # the accelerometers sense the specific force at their own point
+                fp = fp + np.einsum("nji,nj->ni", C_bp, L_b @ arm)
+            f_p.append(fp)
         if self.selector is None:
             w = np.ones((n, 1))
         else:
             w = self.selector.weights(t)
         return np.stack(C_np), np.stack(w_ip), np.stack(f_p), w
+
+    def _lever_matrix(self, t: FloatArray, C_nb: FloatArray, w_ib_b: FloatArray, w_nb_b: FloatArray) -> FloatArray:
+        """``L = [alpha x] + [omega x]^2`` (n, 3, 3), 1/s^2: the specific force
+        at a point ``l`` of the vehicle (b frame) exceeds that at the
+        reference point by ``L l``; ``omega = omega_ib_b``, ``alpha = d
+        omega_ib_b/dt = -omega_nb_b x C_bn omega_in_n + d omega_nb_b/dt``
+        (``C_bn d omega_in_n/dt``, ~Omega cos L dL/dt, neglected)."""
+        W = skew(w_ib_b)
+        if self.vehicle.static:
+            return W @ W
+        w_in_b = w_ib_b - w_nb_b
+        alpha = -np.cross(w_nb_b, w_in_b) + self.vehicle.angular_acceleration(t)
+        return skew(alpha) + W @ W
+
+    def _omega_eb_b(self, t: FloatArray, C_nb: FloatArray) -> FloatArray:
+        """``omega_eb_b = C_bn omega_en_n + omega_nb_b`` (n, 3), rad/s: the
+        log at ``l`` senses ``v_b + omega_eb_b x l``."""
+        _, w_en, _ = self.trajectory.rates(t)
+        w = np.einsum("nji,nj->ni", C_nb, w_en)
+        if not self.vehicle.static:
+            w = w + self.vehicle.attitude(t)[1]
+        return w
 
     def B(self, t: ArrayLike, kin: Kinematics | None = None, imus: bool = True) -> FloatArray:
         """Sensor-to-navigation input matrix at times ``t``, (n, n_nav, n_sensor).
@@ -603,6 +647,15 @@ class ErrorModel:
                 gm = lay[sensor + "_gm"]
                 if gm is not None:
                     out[:, rows, gm.start - nn:gm.stop - nn] = sign * wk * C_np[k]
+        if self.lever_layout:
+            tt = np.atleast_1d(np.asarray(t, dtype=float))
+            C_nb = self._vehicle_C_nb(tt)
+            w_ie, w_en, _ = self.trajectory.rates(tt)
+            w_nb = np.zeros((len(tt), 3)) if self.vehicle.static else self.vehicle.attitude(tt)[1]
+            w_ib_b = np.einsum("nji,nj->ni", C_nb, w_ie + w_en) + w_nb
+            CL = C_nb @ self._lever_matrix(tt, C_nb, w_ib_b, w_nb)     # uncompensated f at l, resolved in n
+            for k, sl in enumerate(self.lever_layout):
+                out[:, DV, sl.start - nn:sl.stop - nn] = w[:, k][:, None, None] * CL
         if self.log is not None:
             self._log_inputs(np.atleast_1d(np.asarray(t, dtype=float)), out)
         return self._finish_B(out)
@@ -662,6 +715,10 @@ class ErrorModel:
         cur = self.log_layout["current"]
         if cur is not None:
             out[:, :N_NAV, cur.start - nn:cur.stop - nn] -= G[:, :, 0:2]
+        if self.lever_log is not None:
+            # the uncompensated omega_eb_b x dl of the log's own point, resolved in n
+            Ll = np.matmul(C_nb, skew(self._omega_eb_b(t, C_nb)))
+            out[:, :N_NAV, self.lever_log.start - nn:self.lever_log.stop - nn] += np.matmul(G, Ll)
 
     def nav_noise(self, source: NoiseSource, t: ArrayLike, kin: Kinematics | None = None) -> FloatArray:
         """Spectral density ``G Q G^T`` of a nav noise source at times t,
@@ -732,6 +789,10 @@ class ErrorModel:
             x[lay["accel"]] = imu.accel.deterministic
         if self.log is not None:
             x[self.log_layout["constants"]] = self.log.constants
+        for k, sl in enumerate(self.lever_layout):
+            x[sl] = self.lever_arms.error(k)
+        if self.lever_log is not None:
+            x[self.lever_log] = self.lever_arms.error(None)
         if self.vertical.mode == "fixed":
             x[[5, 8]] = 0.0
         return x
@@ -754,6 +815,10 @@ class ErrorModel:
                     s[lay[sensor + "_gm"]] = getattr(imu, sensor).bias_instability
         if self.log is not None and self.log_layout["current"] is not None:
             s[self.log_layout["current"]] = self.log.current_sigma
+        # lever arms: the RMS of the uncompensated arm and the survey error
+        sig = self.lever_arms.sigma
+        for sl in self.lever_layout + ([self.lever_log] if self.lever_log is not None else []):
+            s[sl] = np.hypot(s[sl], sig)
         return s
 
     # ------------------------------------------------------- output maps
@@ -829,6 +894,9 @@ class ErrorModel:
         cur = self.log_layout["current"]
         if cur is not None:
             H[:, cur] = -C_bn[:, 0:2]
+        if self.lever_log is not None:
+            tt = np.array([float(t)])
+            H[:, self.lever_log] = skew(self._omega_eb_b(tt, C_bn.T[None])[0])
         return H
 
     # ------------------------------------------------------------ helpers
