@@ -203,3 +203,20 @@ def test_budget_has_lever_arm_rows(tmp_path):
     assert "imu1.lever_arm" in names and "imu2.lever_arm" in names
     i = names.index("imu1.lever_arm")
     assert np.max(np.abs(sig[i])) > 1.0       # metres of position error from an uncompensated arm
+
+
+def test_static_fast_path_equals_the_steps_with_lever_arms(files):
+    """At rest the lever-arm force is the constant Earth-rate centripetal
+    ``omega_ie x (omega_ie x l)`` (5e-9 m/s^2 per m): the periodic fast path
+    must carry it like every other constant input."""
+    arms = LeverArms(imus=(np.array([0.6, -3.0, 1.5]), np.array([-0.6, -3.0, 1.5])), compensated=False, sigma=0.01)
+    sc = Scenario("joint", (files["imu1"], files["imu2"]), schedule=files["joint"], latitude=math.radians(30.5),
+                  duration=6 * 3600.0, lever_arms=arms)
+    times = [3600.0, 6 * 3600.0]
+    fast = propagate_scenario(sc, times=times, method="fast")
+    steps = propagate_scenario(sc, times=times, method="steps")
+    assert fast.method == "fast" and steps.method == "steps"
+    for a, b in ((fast.x, steps.x), (fast.P, steps.P)):
+        assert np.max(np.abs(a - b)) < 1e-9 * np.max(np.abs(b))
+    i = steps.states.index("imu1.lever_x")
+    assert np.any(steps.P[-1][:9, i] != 0)        # the lever-arm states drive the navigation
