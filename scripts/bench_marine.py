@@ -1,7 +1,8 @@
 """Cost of the damped moving (marine) scenarios: linear model and truth.
 
 For each built-in ship scenario (``ship_joint_*``: undamped, internally
-damped, EM-log damped), over ``--hours`` (default 6 h):
+damped, EM-log damped, EM-log damped with uncompensated lever arms), over
+``--hours`` (default 6 h):
 
 * linear: CPU time of the deterministic + covariance propagation on the
   scenario's 60 s output grid (the step path: the vehicle moves), and of
@@ -27,7 +28,7 @@ from rinscov.linear.propagate import propagate_scenario  # noqa: E402
 from rinscov.simulation import config_from_scenario  # noqa: E402
 from rinscov.truth import simulate  # noqa: E402
 
-NAMES = ("ship_joint_undamped", "ship_joint_internal", "ship_joint_em_log")
+NAMES = ("ship_joint_undamped", "ship_joint_internal", "ship_joint_em_log", "ship_joint_lever_arms")
 
 
 def _cpu(fn):
