@@ -31,7 +31,11 @@ Layouts (``m`` IMU, ``k`` segment, ``j`` piece)
                           omega_p, f_p and a flag; for a still mount, C_bp
                           (row-major) and a flag; the last jump of the mount
                           rate omega_bp_p (new minus old, rad/s) and the rate
-                          before it.
+                          before it; the lever arm (b, m) of the IMU's
+                          accelerometers and a flag (1: non-zero) at MS_L, the
+                          lever arm the navigator compensates and a flag (1:
+                          compensate in p, mode 0) at MS_LH, and the
+                          compensation of the current sample (p, m/s) at MS_LC.
 ``ep`` (m, 2, 9, 3)       per sensor (0 gyro, 1 accel): scale, asym, bias,
                           white, bias instability sigma, random walk, then the
                           misalignment rows.
@@ -58,7 +62,8 @@ _JIT = dict(cache=True, nogil=True, _nrt=False)
 _JIT_ALLOC = dict(cache=True, nogil=True)
 
 VF_MOT, VF_VEH, VF_CNB, VF_CB, VF_STAT, VF_SIZE = 0, 16, 26, 35, 44, 50
-MS_BASE, MS_END, MS_A, MS_R, MS_Y, MS_C, MS_S, MS_CBP, MS_J, MS_SIZE = 0, 1, 2, 11, 20, 26, 34, 41, 51, 57
+MS_BASE, MS_END, MS_A, MS_R, MS_Y, MS_C, MS_S, MS_CBP, MS_J = 0, 1, 2, 11, 20, 26, 34, 41, 51
+MS_L, MS_LH, MS_LC, MS_SIZE = 57, 61, 65, 68
 _TWELFTH = 1.0 / 12.0
 _SIXTH = 1.0 / 6.0
 _GL4_X = tuple(0.5 * (x + 1.0) for x in np.polynomial.legendre.leggauss(4)[0])
@@ -274,6 +279,103 @@ def vehicle(t, kind, vf):
     return ox + wbx, oy + wby, oz + wbz, fx, fy, fz
 
 
+@njit(**_JIT)
+def kinematics(t, kind, vf):
+    """True ``omega_ib_b``, ``f_b`` (at the reference point), ``alpha`` and
+    ``omega_eb_b`` at ``t`` (12-tuple), as :func:`vehicle` computes the first
+    six.
+
+    ``alpha = d omega_ib_b / dt = -omega_nb_b x (C_bn omega_in_n) + d
+    omega_nb_b / dt``, the latter from the Euler angles' second derivatives
+    ``-a w^2 sin(w t + phase)`` (as
+    :meth:`rinscov.scenario.VehicleMotion.angular_acceleration`); the term
+    ``C_bn d omega_in_n / dt`` is left out: about ``Omega cos L dL/dt`` ~ 6e-11
+    rad/s^2 for a ship, below 1e-9 m/s^2 on a 10 m lever arm.  A constant
+    attitude (``kind`` 0, 1) has ``omega_nb_b = 0`` and so ``alpha = 0``.
+    ``omega_eb_b = C_bn omega_en_n + omega_nb_b`` (``= omega_ib_b - C_bn
+    omega_ie_n``).
+    """
+    o = VF_VEH
+    dtv = vf[o + 1]
+    s = (t - vf[o]) / dtv
+    s2 = s * s
+    s3 = s2 * s
+    lat = ((2.0 * s3 - 3.0 * s2 + 1.0) * vf[o + 2] + (s3 - 2.0 * s2 + s) * dtv * vf[o + 4]
+           + (-2.0 * s3 + 3.0 * s2) * vf[o + 3] + (s3 - s2) * dtv * vf[o + 5])
+    h = vf[o + 6]
+    vE, vN, vU = vf[o + 7], vf[o + 8], vf[o + 9]
+    sL, cL, RMh, RNh, g = earth(lat, h)
+    wiey, wiez = OMEGA_IE * cL, OMEGA_IE * sL
+    wenx, weny, wenz = -vN / RMh, vE / RNh, vE * sL / (cL * RNh)
+    cx, cy, cz = _cross(wenx, 2.0 * wiey + weny, 2.0 * wiez + wenz, vE, vN, vU)
+    ax = ay = az = 0.0
+    if kind == 2:
+        H, P, R, dH, dP, dR = euler(vf, t)
+        cnb_euler(H, P, R, vf, VF_CB)
+        wbx, wby, wbz = _omega_nb_b(P, R, dH, dP, dR)
+        oc = VF_CB
+        a1 = vf[7] * t + vf[10]
+        a2 = vf[8] * t + vf[11]
+        a3 = vf[9] * t + vf[12]
+        ddH = -vf[4] * vf[7] * vf[7] * math.sin(a1)
+        ddP = -vf[5] * vf[8] * vf[8] * math.sin(a2)
+        ddR = -vf[6] * vf[9] * vf[9] * math.sin(a3)
+        cP, sP, cR, sR = math.cos(P), math.sin(P), math.cos(R), math.sin(R)
+        ax = -sR * dR * dP + cR * ddP + cR * dR * cP * dH - sR * sP * dP * dH + sR * cP * ddH
+        ay = ddR - cP * dP * dH - sP * ddH
+        az = cR * dR * dP + sR * ddP + sR * dR * cP * dH + cR * sP * dP * dH - cR * cP * ddH
+    else:
+        wbx, wby, wbz = 0.0, 0.0, 0.0
+        oc = VF_CNB
+    ox, oy, oz = _mtv_flat(vf, oc, wenx, wiey + weny, wiez + wenz)
+    fx, fy, fz = _mtv_flat(vf, oc, cx, cy, cz + g)
+    ex, ey, ez = _mtv_flat(vf, oc, wenx, weny, wenz)
+    if kind == 2:
+        qx, qy, qz = _cross(wbx, wby, wbz, ox, oy, oz)
+        ax, ay, az = ax - qx, ay - qy, az - qz
+    return (ox + wbx, oy + wby, oz + wbz, fx, fy, fz, ax, ay, az, ex + wbx, ey + wby, ez + wbz)
+
+
+@njit(**_JIT)
+def lever_term(wx, wy, wz, ax, ay, az, lx, ly, lz):
+    """``alpha x l + omega x (omega x l)``: the specific force of a point at
+    ``l`` of a rigid body minus that of its origin (body axes)."""
+    px, py, pz = _cross(ax, ay, az, lx, ly, lz)
+    qx, qy, qz = _cross(wx, wy, wz, lx, ly, lz)
+    rx, ry, rz = _cross(wx, wy, wz, qx, qy, qz)
+    return px + rx, py + ry, pz + rz
+
+
+@njit(**_JIT)
+def vehicle_at(t, kind, vf, lx, ly, lz):
+    """True ``omega_ib_b`` and the specific force (b axes) at the point
+    ``l`` of the body (6-tuple; :func:`vehicle` for ``l = 0``)."""
+    k = kinematics(t, kind, vf)
+    gx, gy, gz = lever_term(k[0], k[1], k[2], k[6], k[7], k[8], lx, ly, lz)
+    return k[0], k[1], k[2], k[3] + gx, k[4] + gy, k[5] + gz
+
+
+@njit(**_JIT)
+def lever_increment(ta, tb, kind, vf, nsub, lx, ly, lz):
+    """``int (alpha x l + omega x (omega x l)) dt`` over ``[ta, tb]`` in b,
+    m/s: 4-point Gauss-Legendre on ``nsub`` equal parts (the same ``alpha``
+    as the generator's; the closed form ``(omega(tb) - omega(ta)) x l`` of its
+    first part would also hold the ``C_bn d omega_in_n / dt`` the generator
+    leaves out)."""
+    h = (tb - ta) / nsub
+    sx = sy = sz = 0.0
+    for q in range(nsub):
+        t0 = ta + q * h
+        for n in range(4):
+            k = kinematics(t0 + h * _GL4_X[n], kind, vf)
+            gx, gy, gz = lever_term(k[0], k[1], k[2], k[6], k[7], k[8], lx, ly, lz)
+            w = _GL4_W[n] * h
+            sx += w * gx
+            sy += w * gy
+            sz += w * gz
+    return sx, sy, sz
+
+
 # ------------------------------------------------------------------ mount
 @njit(**_JIT)
 def _next_piece(m, n, k, j, mint, pc):
@@ -318,8 +420,15 @@ def set_piece(m, n, k, j, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms):
     # a static vehicle's inputs seen through A, once per piece
     o = VF_STAT
     ms[m, MS_Y], ms[m, MS_Y + 1], ms[m, MS_Y + 2] = _mtv_flat(ms[m], MS_A, vf[o], vf[o + 1], vf[o + 2])
-    ms[m, MS_Y + 3], ms[m, MS_Y + 4], ms[m, MS_Y + 5] = _mtv_flat(ms[m], MS_A, vf[o + 3], vf[o + 4],
-                                                                  vf[o + 5])
+    if ms[m, MS_L + 3] == 1.0:
+        # the constant omega x (omega x l) of a static vehicle at the IMU's point (alpha = 0)
+        gx, gy, gz = lever_term(vf[o], vf[o + 1], vf[o + 2], 0.0, 0.0, 0.0,
+                                ms[m, MS_L], ms[m, MS_L + 1], ms[m, MS_L + 2])
+        ms[m, MS_Y + 3], ms[m, MS_Y + 4], ms[m, MS_Y + 5] = _mtv_flat(ms[m], MS_A, vf[o + 3] + gx,
+                                                                      vf[o + 4] + gy, vf[o + 5] + gz)
+    else:
+        ms[m, MS_Y + 3], ms[m, MS_Y + 4], ms[m, MS_Y + 5] = _mtv_flat(ms[m], MS_A, vf[o + 3], vf[o + 4],
+                                                                      vf[o + 5])
     ms[m, MS_C + 7] = 0.0
     still = pc[m, k, j, 3] == 0.0 and pc[m, k, j, 4] == 0.0
     # still mount: the encoder matrix is constant over the piece
@@ -436,7 +545,8 @@ def abs_integral(ya, yb, I, d):
 # ------------------------------------------------------------ generation
 @njit(**_JIT)
 def _endpoint(m, t, kind, vf, mst, ms, mint, pc, geo):
-    """``omega_ip_p`` and ``f_p`` of IMU ``m`` at ``t`` (current piece)."""
+    """``omega_ip_p`` and ``f_p`` of IMU ``m`` at ``t`` (current piece);
+    ``f_p`` is the specific force at the IMU's lever arm ``ms[m, MS_L:]``."""
     th, thd = theta(m, t, mst, ms, pc)
     k = mst[m, 1]
     ux, uy, uz = geo[m, k, 3, 0], geo[m, k, 3, 1], geo[m, k, 3, 2]
@@ -445,7 +555,11 @@ def _endpoint(m, t, kind, vf, mst, ms, mint, pc, geo):
         yx, yy, yz = msm[MS_Y], msm[MS_Y + 1], msm[MS_Y + 2]
         zx, zy, zz = msm[MS_Y + 3], msm[MS_Y + 4], msm[MS_Y + 5]
     else:
-        wx, wy, wz, fx, fy, fz = vehicle(t, kind, vf)
+        if msm[MS_L + 3] == 1.0:
+            # the accelerometers sense the specific force at their own point
+            wx, wy, wz, fx, fy, fz = vehicle_at(t, kind, vf, msm[MS_L], msm[MS_L + 1], msm[MS_L + 2])
+        else:
+            wx, wy, wz, fx, fy, fz = vehicle(t, kind, vf)
         yx, yy, yz = _mtv_flat(msm, MS_A, wx, wy, wz)
         zx, zy, zz = _mtv_flat(msm, MS_A, fx, fy, fz)
     c, s = math.cos(th), math.sin(th)
@@ -568,17 +682,45 @@ def _advance(m, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms):
 
 
 @njit(**_JIT)
+def _lever_comp_p(m, ta, tb, kind, vf, mst, ms, mint, pc, geo, nsub):
+    """Add ``int C_pb (alpha x l + omega x (omega x l)) dt`` over ``[ta, tb]``
+    (inside one piece), ``l`` the compensated lever arm ``ms[m, MS_LH:]``, to
+    ``ms[m, MS_LC:]``: the navigator's compensation in the p frame, with
+    ``C_pb`` from the encoder (4-point Gauss-Legendre on ``nsub`` parts)."""
+    lx, ly, lz = ms[m, MS_LH], ms[m, MS_LH + 1], ms[m, MS_LH + 2]
+    h = (tb - ta) / nsub
+    for q in range(nsub):
+        t0 = ta + q * h
+        for n in range(4):
+            t = t0 + h * _GL4_X[n]
+            k = kinematics(t, kind, vf)
+            gx, gy, gz = lever_term(k[0], k[1], k[2], k[6], k[7], k[8], lx, ly, lz)
+            th, _ = theta(m, t, mst, ms, pc)
+            w = _GL4_W[n] * h
+            # (C_pb g)_i = (C_bp e_i) . g
+            for i in range(3):
+                cx, cy, cz = mount_cbp_apply(m, th, 1.0 if i == 0 else 0.0, 1.0 if i == 1 else 0.0,
+                                             1.0 if i == 2 else 0.0, mst, ms, mint, geo)
+                ms[m, MS_LC + i] += w * (cx * gx + cy * gy + cz * gz)
+
+
+@njit(**_JIT)
 def generate(m, a, b, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms, gl, nsub, res):
     """Exact ideal increments of IMU ``m`` over the sample ``[a, b]`` into
     ``res`` (zeroed here), split at every piece boundary inside.  Returns 0,
     1 when the mount rate jumps at ``a`` (the jump in ``ms[m, MS_J:]``), 2
-    when it jumps inside the sample."""
+    when it jumps inside the sample.  With ``ms[m, MS_LH + 3]`` set, the
+    navigator's lever-arm compensation of the sample (p frame, split at the
+    same piece boundaries) goes to ``ms[m, MS_LC:]``."""
     jump = 0
     ms[m, MS_J] = ms[m, MS_J + 1] = ms[m, MS_J + 2] = 0.0
     ms[m, MS_J + 3] = ms[m, MS_J + 4] = ms[m, MS_J + 5] = 0.0
     while ms[m, MS_END] <= a:
         if _advance(m, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms):
             jump = 1
+    comp = ms[m, MS_LH + 3] == 1.0
+    if comp:
+        ms[m, MS_LC] = ms[m, MS_LC + 1] = ms[m, MS_LC + 2] = 0.0
     if ms[m, MS_S + 6] == 1.0 and ms[m, MS_END] >= b:
         # the common case: a still mount on a static vehicle all through the sample
         d = b - a
@@ -589,6 +731,8 @@ def generate(m, a, b, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms, gl, nsub, res
             x = ms[m, MS_S + 3 + i] * d
             res[1, i] = x
             res[3, i] = abs(x)
+        if comp:
+            _lever_comp_p(m, a, b, kind, vf, mst, ms, mint, pc, geo, nsub)
         return jump
     for r in range(4):
         for c in range(3):
@@ -598,9 +742,13 @@ def generate(m, a, b, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms, gl, nsub, res
         e = ms[m, MS_END]
         if e >= b:
             _sub_interval(m, ta, b, kind, vf, mst, ms, mint, pc, geo, gl, nsub, res)
+            if comp:
+                _lever_comp_p(m, ta, b, kind, vf, mst, ms, mint, pc, geo, nsub)
             break
         if e > ta:
             _sub_interval(m, ta, e, kind, vf, mst, ms, mint, pc, geo, gl, nsub, res)
+            if comp:
+                _lever_comp_p(m, ta, e, kind, vf, mst, ms, mint, pc, geo, nsub)
             ta = e
         if _advance(m, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms):
             jump = 2
@@ -966,10 +1114,13 @@ def record(out, r, t, mode, kind, vf, nav, truth, mst, ms, mint, pc, geo, scratc
 
 
 # ------------------------------------------------------------ velocity log
-LG_WATER, LG_SCALE, LG_MIS, LG_BIAS, LG_CSIG, LG_CTAU, LG_NOISE, LG_NOISE_ON, LG_SIZE = 0, 1, 2, 5, 8, 9, 10, 13, 14
+LG_WATER, LG_SCALE, LG_MIS, LG_BIAS, LG_CSIG, LG_CTAU, LG_NOISE, LG_NOISE_ON = 0, 1, 2, 5, 8, 9, 10, 13
+LG_ARM, LG_ARM_HAT, LG_ARM_ON, LG_SIZE = 14, 17, 20, 21
 """Layout of the log parameters ``lgp`` (see :mod:`rinscov.aids`): water
 (1) or ground (0), scale, misalignment (3), bias (3), current sigma and
-correlation time, noise densities (3), noise on (1) / off (0)."""
+correlation time, noise densities (3), noise on (1) / off (0), the true
+lever arm of the log (3, b, m), the one the navigator compensates (3), and
+a flag (1: some lever arm is non-zero)."""
 
 
 @njit(**_JIT_ALLOC)
@@ -993,8 +1144,11 @@ def log_advance(g, lgp, lgs, dt):
 @njit(**_JIT)
 def log_reference(t, mode, kind, vf, nav, lgp, lgs, mst, ms, mint, pc, geo, scratch):
     """The reference velocity ``(v_ref_E, v_ref_N)`` the navigation makes of
-    the log reading at ``t``: ``C_hat_nb [(1 + scale) (I - [mis x]) C_bn (v_n
-    - c_n) + bias + w]`` with the navigator's own attitude."""
+    the log reading at ``t``: ``C_hat_nb [(1 + scale) (I - [mis x]) (C_bn (v_n
+    - c_n) + omega_eb_b x l) + bias + w - omega_eb_b x l_hat]`` with the
+    navigator's own attitude: the log senses the velocity of its own point
+    (lever arm ``l``), the navigator removes that of its surveyed one
+    (``l_hat``, with the true ``omega_eb_b``)."""
     Ct, Cm, E = scratch[0], scratch[1], scratch[2]
     true_cnb(t, kind, vf, Ct)
     wE, wN, wU = vf[VF_VEH + 7], vf[VF_VEH + 8], vf[VF_VEH + 9]
@@ -1004,11 +1158,20 @@ def log_reference(t, mode, kind, vf, nav, lgp, lgs, mst, ms, mint, pc, geo, scra
     bx = Ct[0, 0] * wE + Ct[1, 0] * wN + Ct[2, 0] * wU
     by = Ct[0, 1] * wE + Ct[1, 1] * wN + Ct[2, 1] * wU
     bz = Ct[0, 2] * wE + Ct[1, 2] * wN + Ct[2, 2] * wU
+    arm = lgp[LG_ARM_ON] == 1.0
+    if arm:
+        kn = kinematics(t, kind, vf)
+        ex, ey, ez = kn[9], kn[10], kn[11]
+        qx, qy, qz = _cross(ex, ey, ez, lgp[LG_ARM], lgp[LG_ARM + 1], lgp[LG_ARM + 2])
+        bx, by, bz = bx + qx, by + qy, bz + qz
     cx, cy, cz = _cross(lgp[LG_MIS], lgp[LG_MIS + 1], lgp[LG_MIS + 2], bx, by, bz)
     k = 1.0 + lgp[LG_SCALE]
     lx = k * (bx - cx) + lgp[LG_BIAS] + lgs[2]
     ly = k * (by - cy) + lgp[LG_BIAS + 1] + lgs[3]
     lz = k * (bz - cz) + lgp[LG_BIAS + 2] + lgs[4]
+    if arm:
+        qx, qy, qz = _cross(ex, ey, ez, lgp[LG_ARM_HAT], lgp[LG_ARM_HAT + 1], lgp[LG_ARM_HAT + 2])
+        lx, ly, lz = lx - qx, ly - qy, lz - qz
     quat_to_dcm(nav[0], nav[1], nav[2], nav[3], Cm)
     if mode == 0:
         # C_hat_nb = C_hat_np C_pb, C_pb from the encoder of IMU 0
@@ -1092,6 +1255,13 @@ def run(i0, n, fs, mode, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
     P = sstart.shape[0]
     nph = int(dmp[5])
     has_log = lgp.shape[0] == LG_SIZE
+    # lever arms: mode 0 compensates in p inside generate (ms[0, MS_LC:]), mode 1 here in b
+    comp_p = mode == 0 and ms[0, MS_LH + 3] == 1.0
+    comp_b = False
+    if mode == 1:
+        for m in range(n_imu):
+            if ms[m, MS_LH] != 0.0 or ms[m, MS_LH + 1] != 0.0 or ms[m, MS_LH + 2] != 0.0:
+                comp_b = True
     for ii in range(n):
         i = i0 + ii
         a = i / fs
@@ -1128,6 +1298,13 @@ def run(i0, n, fs, mode, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
             inject(0, dt, res, ep, ept, sst, need, nbuf, contrib[0], meas)
             tx, ty, tz = meas[0, 0], meas[0, 1], meas[0, 2]
             fx, fy, fz = meas[1, 0], meas[1, 1], meas[1, 2]
+            if comp_p:
+                # lever-arm compensation with the true body rate: the error gyro errors
+                # would leave, 2 |omega| |d omega| |l| ~ 5e-8 m/s^2, is far below the
+                # accelerometer biases (the linear model neglects it as well)
+                fx -= ms[0, MS_LC]
+                fy -= ms[0, MS_LC + 1]
+                fz -= ms[0, MS_LC + 2]
         else:
             tm = a + 0.5 * dt
             tc = tm - math.floor(tm / sper) * sper
@@ -1137,6 +1314,7 @@ def run(i0, n, fs, mode, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
             while p + 1 < P and sstart[p + 1] <= tc:
                 p += 1
             selst[0] = p
+            lbx = lby = lbz = 0.0
             for m in range(n_imu):
                 # the stochastic states of every IMU evolve, used or not
                 w = sw[p, m]
@@ -1157,6 +1335,17 @@ def run(i0, n, fs, mode, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
                     fx += w * bx
                     fy += w * by
                     fz += w * bz
+                    if comp_b:
+                        lbx += w * ms[m, MS_LH]
+                        lby += w * ms[m, MS_LH + 1]
+                        lbz += w * ms[m, MS_LH + 2]
+            if comp_b:
+                # the fused increments are in b: subtract int L(t) (sum w_m l_hat_m) dt,
+                # L = [alpha x] + [omega x]^2 with the true body rate (see mode 0)
+                gx, gy, gz = lever_increment(a, b, kind, vf, nsub, lbx, lby, lbz)
+                fx -= gx
+                fy -= gy
+                fz -= gz
         nav_step(nav, tx, ty, tz, fx, fy, fz, dt, vch, h0, vU, order, hd)
         if (i + 1) % oevery == 0:
             r = orow[0]

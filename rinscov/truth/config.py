@@ -18,10 +18,20 @@ The body attitude oscillates about ``(heading, pitch, roll)``::
     pitch(t)   = pitch   + pitch_amplitude sin(2 pi t / pitch_period + pitch_phase)
     roll(t)    = roll    + roll_amplitude  sin(2 pi t / roll_period  + roll_phase)
 
-with ``C_nb = dcm_from_euler_enu(heading(t), pitch(t), roll(t))``.  The IMU
-sits at the centre of rotation (no lever arm), so the specific force in n
-is that of the nominal path, ``f_n = (2 omega_ie_n + omega_en_n) x v_n - g_n``.
-These are the same formulas as the linear model's vehicle motion.
+with ``C_nb = dcm_from_euler_enu(heading(t), pitch(t), roll(t))``.  The
+navigation reference point (the origin of b, about which the attitude
+oscillates) has the specific force of the nominal path, ``f_n = (2
+omega_ie_n + omega_en_n) x v_n - g_n``.  These are the same formulas as the
+linear model's vehicle motion.
+
+Lever arms (:class:`~rinscov.scenario.LeverArms`)
+-------------------------------------------------
+IMU ``k`` sits at ``l_k = lever_arms.imu(k) + lever_offsets[k]`` in b and
+senses ``f_b + alpha x l_k + omega x (omega x l_k)`` (``omega =
+omega_ib_b``); the log at ``lever_arms.log + lever_offsets[-1]`` senses the
+velocity of its point, ``v_b + omega_eb_b x l``.  The navigator compensates
+``lever_arms.compensation(k)`` (see ``docs/truth.md``).  ``lever_offsets``
+are the survey errors of one run: zero unless a Monte Carlo run draws them.
 """
 import math
 from collections.abc import Iterable
@@ -37,7 +47,7 @@ from ..damping import Navigation, schuler_frequency
 from ..errors import RinscovError
 from ..fusion import Policy, Selector, WeightedPolicy
 from ..imu import ImuErrors
-from ..scenario import Scenario, ScenarioError, VehicleMotion
+from ..scenario import LeverArms, Scenario, ScenarioError, VehicleMotion
 from ..schemes import FusionTable, JointSchedule, Scheme
 
 VERTICAL_MODES = ("fixed", "free", "damped")
@@ -155,6 +165,14 @@ class TruthConfig:
         Strapdown coning / sculling algorithm: the classical two-sample one,
         or the three-sample polynomial one (for vehicles whose attitude
         oscillates; see :mod:`rinscov.truth.strapdown`).
+    navigation : rinscov.damping.Navigation, horizontal and azimuth damping
+    log : rinscov.aids.VelocityLog or None, the velocity log
+    lever_arms : rinscov.scenario.LeverArms, where the IMUs and the log sit
+        in b and what the navigator compensates (default: all at the
+        reference point)
+    lever_offsets : tuple of (3,) m, survey errors of the lever arms of this
+        run, one per IMU then one for the log, added to the true lever arms
+        (the compensation keeps the surveyed values); empty: all zero
     """
     imus: tuple[ImuErrors, ...]
     scheme: Scheme | JointSchedule | None = None
@@ -183,6 +201,8 @@ class TruthConfig:
     algorithm: str = "two-sample"
     navigation: Navigation = field(default_factory=Navigation)
     log: VelocityLog | None = None
+    lever_arms: LeverArms = field(default_factory=LeverArms)
+    lever_offsets: tuple[tuple[float, float, float], ...] = ()
 
     def __post_init__(self) -> None:
         imus = (self.imus,) if isinstance(self.imus, ImuErrors) else tuple(self.imus)
@@ -257,6 +277,19 @@ class TruthConfig:
             _ = self.damping_gains
         except RinscovError as exc:
             raise TruthConfigError(str(exc)) from None
+        if not isinstance(self.lever_arms, LeverArms):
+            raise TruthConfigError("lever_arms must be a rinscov.scenario.LeverArms")
+        if len(self.lever_arms.imus) > len(imus):
+            raise TruthConfigError(f"lever arms are given for {len(self.lever_arms.imus)} IMUs, "
+                                   f"the run has {len(imus)}")
+        off = tuple(self.lever_offsets)
+        if not off:
+            off = ((0.0, 0.0, 0.0),) * (len(imus) + 1)
+        if len(off) != len(imus) + 1:
+            raise TruthConfigError(f"lever_offsets must hold one (3,) offset per IMU and one for the log "
+                                   f"({len(imus) + 1}), got {len(off)}")
+        object.__setattr__(self, "lever_offsets",
+                           tuple(tuple(float(v) for v in vector3(o, "lever offset", TruthConfigError)) for o in off))
 
     # ------------------------------------------------------------ derived
     @property
@@ -298,6 +331,24 @@ class TruthConfig:
                  if self.navigation.azimuth_used else 0.0)
         return k1, k2, a, t2, kappa
 
+    def lever_arm(self, k: int | None) -> FloatArray:
+        """True lever arm of IMU ``k`` (0-based; None: the log), m, (3,): the
+        surveyed value plus this run's offset."""
+        i = len(self.imus) if k is None else k
+        base = self.lever_arms.log if k is None else self.lever_arms.imu(k)
+        return base + np.array(self.lever_offsets[i])
+
+    def lever_compensation(self, k: int | None) -> FloatArray:
+        """The lever arm the navigator compensates for IMU ``k`` (None: the
+        log), m, (3,)."""
+        return self.lever_arms.compensation(k)
+
+    @property
+    def has_lever_arms(self) -> bool:
+        """True when some true or compensated lever arm is non-zero."""
+        ks: list[int | None] = [*range(len(self.imus)), None]
+        return any(np.any(self.lever_arm(k) != 0) or np.any(self.lever_compensation(k) != 0) for k in ks)
+
     @property
     def n_samples(self) -> int:
         return int(round(self.duration * self.sample_rate))
@@ -322,7 +373,8 @@ class TruthConfig:
 
         ``scenario`` is read by attribute (``imus``, ``scheme``, ``schedule``,
         ``policy``, ``latitude``, ``longitude``, ``height``, ``duration``,
-        ``vehicle``, ``vertical.mode``, ``initial``); keyword ``overrides``
+        ``vehicle``, ``vertical.mode``, ``initial``, ``navigation``, ``log``,
+        ``lever_arms``); keyword ``overrides``
         replace any field (``sample_rate``, ``seed``, ...).
         """
         veh = scenario.vehicle
@@ -345,7 +397,8 @@ class TruthConfig:
                   vertical_order=getattr(vch, "order", 2),
                   initial_attitude_error=tuple(init.attitude), initial_velocity_error=tuple(init.velocity),
                   initial_position_error=tuple(init.position),
-                  navigation=getattr(scenario, "navigation", Navigation()), log=getattr(scenario, "log", None))
+                  navigation=getattr(scenario, "navigation", Navigation()), log=getattr(scenario, "log", None),
+                  lever_arms=getattr(scenario, "lever_arms", LeverArms()))
         kw.update(overrides)
         return cls(**kw)
 

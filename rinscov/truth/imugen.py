@@ -14,7 +14,9 @@ acceleration / deceleration phases, all exact), and on each smooth piece
   ``quadrature_subdivisions`` equal parts of the piece.
 
 The integrands are ``omega_ip_p = C_pb (C_bn omega_in_n + omega_nb_b) +
-omega_bp_p`` and ``f_p = C_pb C_bn f_n`` (paper eq. 8).  The integrals of
+omega_bp_p`` and ``f_p = C_pb (C_bn f_n + alpha x l + omega_ib_b x
+(omega_ib_b x l))`` (paper eq. 8, with the IMU's lever arm ``l`` in b; see
+:func:`rinscov.truth._kernels.kinematics`).  The integrals of
 ``|omega_ip_p|`` and ``|f_p|`` per axis, which the asymmetric scale factor
 needs, come from the quadratic through the two end values and the integral,
 split at its roots (exact for a quadratic integrand; the error otherwise is
@@ -112,11 +114,26 @@ def mount_arrays(timelines: Sequence["Timeline | None"], t_end: float, t_start: 
     return MountArrays(mfl, mint, pc, geo, Fpow, start)
 
 
-def init_mount_state(mounts: MountArrays, kind: int, vf: FloatArray) -> tuple[NDArray[np.int64], FloatArray]:
-    """Mount state ``(mst, ms)`` with every IMU on its piece at t = 0."""
+def init_mount_state(mounts: MountArrays, kind: int, vf: FloatArray, arms: FloatArray | None = None,
+                     compensation: FloatArray | None = None,
+                     compensate_in_p: bool = False) -> tuple[NDArray[np.int64], FloatArray]:
+    """Mount state ``(mst, ms)`` with every IMU on its piece at t = 0.
+
+    ``arms`` (m, 3): the lever arms (b, m) at which the IMUs' accelerometers
+    sense the specific force (None: all zero); ``compensation`` (m, 3): the
+    lever arms the navigator compensates (None: all zero), in the p frame
+    inside the generator when ``compensate_in_p`` (one navigated IMU, mode 0;
+    see :func:`rinscov.truth._kernels.generate`)."""
     m = len(mounts.mfl)
     mst = np.zeros((m, 3), dtype=np.int64)
     ms = np.zeros((m, K.MS_SIZE))
+    if arms is not None:
+        ms[:, K.MS_L:K.MS_L + 3] = arms
+        ms[:, K.MS_L + 3] = np.any(np.asarray(arms) != 0, axis=1)
+    if compensation is not None:
+        ms[:, K.MS_LH:K.MS_LH + 3] = compensation
+        if compensate_in_p:
+            ms[:, K.MS_LH + 3] = np.any(np.asarray(compensation) != 0, axis=1)
     for i, (n, k, j) in enumerate(mounts.start):
         K.set_piece(i, n, k, j, kind, vf, *mounts.kernel_args(), mst, ms)
     return mst, ms
@@ -198,15 +215,32 @@ def rate_jump_at(timeline: "Timeline | None", t: float, eps: float = 1e-9, thres
     return d if np.linalg.norm(d) > threshold else np.zeros(3)
 
 
+def lever_arrays(config: TruthConfig) -> tuple[FloatArray, FloatArray]:
+    """True and compensated lever arms of the IMUs of ``config``, (m, 3) m
+    each (see :meth:`rinscov.truth.config.TruthConfig.lever_arm`)."""
+    m = config.n_imu
+    return (np.array([config.lever_arm(k) for k in range(m)]).reshape(m, 3),
+            np.array([config.lever_compensation(k) for k in range(m)]).reshape(m, 3))
+
+
+def residual_arms(config: TruthConfig) -> FloatArray:
+    """``l - l_hat`` per IMU, (m, 3) m: the lever arms the compensated
+    increments see."""
+    arms, hat = lever_arrays(config)
+    return arms - hat
+
+
 def prior_increments(config: TruthConfig, imu: int, n_prior: int = 2) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Ideal increments of ``imu`` over the ``n_prior`` samples before t = 0
     and ``C_bp`` at their ends: ``(dtheta, dv, C_bp)``, (n_prior, 3) twice
-    and (n_prior, 3, 3).  They prime the navigator's multi-sample terms."""
+    and (n_prior, 3, 3).  They prime the navigator's multi-sample terms; the
+    velocity increments are those at the lever arm left after the
+    navigator's compensation, ``l - l_hat``."""
     from .inject import ErrorArrays
     kind, vf = vehicle_arrays(config)
     fs = float(config.sample_rate)
     mounts = mount_arrays(timelines_of(config), 0.0, t_start=-n_prior / fs)
-    mst, ms = init_mount_state(mounts, kind, vf)
+    mst, ms = init_mount_state(mounts, kind, vf, arms=residual_arms(config))
     m = len(mounts.mfl)
     errs = ErrorArrays(np.zeros((m, 2, 9, 3)), np.ones((m, 2, 2)))
     gens = tuple(np.random.Generator(np.random.PCG64(0)) for _ in range(m))
@@ -235,7 +269,8 @@ def sensor_data(config: TruthConfig, imu: int = 0, n_samples: int | None = None,
     Returns
     -------
     dict with ``time`` (n + 1,) sample edges, s; ``dtheta``, ``dv`` (n, 3)
-    ideal increments int omega_ip_p dt (rad), int f_p dt (m/s);
+    ideal increments int omega_ip_p dt (rad), int f_p dt (m/s), ``f_p`` at
+    the IMU's true lever arm (as sensed, before any compensation);
     ``abs_dtheta``, ``abs_dv`` (n, 3) integrals of the absolute values;
     ``measured_dtheta``, ``measured_dv`` (n, 3) with the errors of the IMU set
     injected; ``C_bp`` (n, 3, 3) at each sample end.
@@ -245,7 +280,7 @@ def sensor_data(config: TruthConfig, imu: int = 0, n_samples: int | None = None,
     kind, vf = vehicle_arrays(config)
     tls = timelines_of(config)
     mounts = mount_arrays(tls, n / config.sample_rate)
-    mst, ms = init_mount_state(mounts, kind, vf)
+    mst, ms = init_mount_state(mounts, kind, vf, arms=lever_arrays(config)[0])
     errs = inject.error_arrays(config)
     streams = inject.NoiseStreams(config, inject.root_seed(config))
     gl = gauss_legendre(config.quadrature_nodes)

@@ -19,6 +19,7 @@ from .config import ALGORITHMS, VERTICAL_MODES, TruthConfig, TruthConfigError
 from .imugen import (
     gauss_legendre,
     init_mount_state,
+    lever_arrays,
     mount_arrays,
     mount_C_bp,
     prior_increments,
@@ -60,7 +61,9 @@ class _Run:
         tls = timelines_of(config)
         self.mounts = mount_arrays(tls, config.duration)
         self.nsub = subdivisions(config, tls)
-        self.mst, self.ms = init_mount_state(self.mounts, self.kind, self.vf)
+        arms, hat = lever_arrays(config)
+        self.mst, self.ms = init_mount_state(self.mounts, self.kind, self.vf, arms=arms, compensation=hat,
+                                             compensate_in_p=config.kind != "joint")
         self.errs = error_arrays(config)
         self.seed_sequence = seed_sequence if seed_sequence is not None else root_seed(config)
         self.streams = NoiseStreams(config, self.seed_sequence)
@@ -104,8 +107,11 @@ class _Run:
         if log is None:
             self.lgp = np.zeros(1)
             return
+        arm, hat = config.lever_arm(None), config.lever_compensation(None)
+        on = 1.0 if np.any(arm != 0) or np.any(hat != 0) else 0.0
         self.lgp = np.array([1.0 if log.measures == "water" else 0.0, log.scale, *log.misalignment, *log.bias,
-                             log.current_sigma, log.current_time, *log.noise, 1.0 if config.noise else 0.0])
+                             log.current_sigma, log.current_time, *log.noise, 1.0 if config.noise else 0.0,
+                             *arm, *hat, on])
         if config.noise and log.has_current:
             self.lgs[0:2] = log.current_sigma * self.lgen.standard_normal(2)     # stationary start
 
