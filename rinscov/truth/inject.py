@@ -40,6 +40,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..aids import VelocityLog
 from ..checks import FloatArray
 from ..imu import ImuErrors, SensorErrors
+from ..scenario import LeverArms
 from .config import TruthConfig, TruthConfigError
 
 
@@ -150,6 +151,17 @@ def draw_log(log: VelocityLog, rng: np.random.Generator, draw: str = "normal") -
     return replace(log, scale=float(c[0]), misalignment=c[1:4], bias=c[4:7])
 
 
+def draw_lever_offsets(lever_arms: LeverArms, n_imu: int,
+                       rng: np.random.Generator) -> tuple[tuple[float, float, float], ...]:
+    """Survey errors of the lever arms of one run, m: one (3,) per IMU then
+    one for the log, each axis ``sigma N(0, 1)`` (``lever_arms.sigma``), in
+    that order; nothing is drawn (all zero) when ``sigma`` is 0."""
+    if lever_arms.sigma == 0.0:
+        return ((0.0, 0.0, 0.0),) * (n_imu + 1)
+    z = lever_arms.sigma * rng.standard_normal((n_imu + 1, 3))
+    return tuple((float(r[0]), float(r[1]), float(r[2])) for r in z)
+
+
 def draw_errors(imu: ImuErrors, rng: np.random.Generator, draw: str = "normal") -> ImuErrors:
     """Random realisation of an IMU set (see :func:`draw_sensor`)."""
     return replace(imu, gyro=draw_sensor(imu.gyro, rng, draw), accel=draw_sensor(imu.accel, rng, draw))
@@ -160,5 +172,6 @@ def parameter_vector(imu: ImuErrors) -> FloatArray:
     return np.concatenate([imu.gyro.deterministic, imu.accel.deterministic])
 
 
-__all__ = ["ErrorArrays", "NoiseStreams", "active_imus", "draw_errors", "draw_log", "draw_sensor", "error_arrays",
+__all__ = ["ErrorArrays", "NoiseStreams", "active_imus", "draw_errors", "draw_lever_offsets", "draw_log",
+           "draw_sensor", "error_arrays",
            "parameter_vector", "root_seed", "SensorErrors"]

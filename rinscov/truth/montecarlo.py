@@ -2,7 +2,9 @@
 
 Run ``r`` draws every constant error term of every IMU (then of the
 velocity log, if any) from the set's value used as a sigma (``draw="normal"``: value * N(0, 1), random sign and
-size) or as a magnitude with a random sign (``draw="sign"``), keeps the
+size) or as a magnitude with a random sign (``draw="sign"``), then, when
+the lever arms have a survey sigma, their survey errors (normal, per IMU
+then the log; :func:`rinscov.truth.inject.draw_lever_offsets`), keeps the
 noise terms of the set, and runs :func:`rinscov.truth.simulate`.
 
 Seeds: the root :class:`numpy.random.SeedSequence` spawns one child per
@@ -37,7 +39,7 @@ import numpy as np
 
 from ..checks import FloatArray
 from .config import TruthConfig, TruthConfigError
-from .inject import draw_errors, draw_log, parameter_vector
+from .inject import draw_errors, draw_lever_offsets, draw_log, parameter_vector
 from .results import MonteCarloResult, run_metadata
 from .simulate import simulate
 
@@ -51,7 +53,8 @@ def run_one(config: TruthConfig, run_seed: np.random.SeedSequence, draw: str = "
     rng = np.random.Generator(np.random.PCG64(param_ss))
     imus = tuple(draw_errors(i, rng, draw) for i in config.imus)
     log = draw_log(config.log, rng, draw) if config.log is not None else None      # after the IMUs' draws
-    res = simulate(config.replace(imus=imus, log=log), _seed_sequence=noise_ss)
+    offsets = draw_lever_offsets(config.lever_arms, len(imus), rng)                 # after the log's
+    res = simulate(config.replace(imus=imus, log=log, lever_offsets=offsets), _seed_sequence=noise_ss)
     return res.states, np.stack([parameter_vector(i) for i in imus]), res.time
 
 
