@@ -54,23 +54,29 @@ def _cfg(sc, hours=1.0):
 
 
 # ---------------------------------------------------------------- 1 exact compensation
-@pytest.mark.parametrize("which", ["joint", "single"])
+@pytest.mark.parametrize("which", ["joint", "single", "static-joint", "static-single"])
 def test_exact_compensation_cancels_the_sensed_lever_terms(which):
     """With the surveyed lever arms exact the navigator removes exactly what
     the accelerometers sensed (their scale factors and misalignments zero,
     see :func:`_linear_accels`): the navigation errors are those of the run
     without lever arms to round-off (measured after 1 h at 10 Hz, with sensed
     lever terms of up to ~0.3 m/s^2: joint 3e-11 m, 2e-14 m/s, 0 rad; single
-    3.5e-9 m, 3.4e-12 m/s, 1.7e-15 rad).  Bounds: a rounding bias of 1e-16 g
+    3.5e-9 m, 3.4e-12 m/s, 1.7e-15 rad; at rest, the closed-form path,
+    joint 5e-14 m, 3e-17 m/s, single 2e-13 m, 2e-16 m/s).  Bounds: a rounding bias of 1e-16 g
     (1e-15 m/s^2) held for 3600 s gives 4e-12 m/s and ~1e-8 m."""
-    sc = _linear_accels(_ship() if which == "joint" else _single_on_ship())
-    arms = ARMS if which == "joint" else ARMS[:1]
+    sc = _linear_accels({"joint": _ship, "single": _single_on_ship,
+                         "static-joint": lambda: load_scenario(model("scenarios", "paper_joint.toml")),
+                         "static-single": lambda: load_scenario(model("scenarios", "paper_6pos_imu1.toml")),
+                         }[which]())
+    arms = ARMS if "joint" in which else ARMS[:1]
     base = _cfg(sc)
     with_arms = base.replace(lever_arms=LeverArms(imus=arms, compensated=True))
     y0, y1 = _states(base), _states(with_arms)
     # the sensed terms are large: without the compensation the run is far off
     y2 = _states(base.replace(lever_arms=LeverArms(imus=arms, compensated=False)))
-    assert np.max(np.abs(y2[:, 3:6] - y0[:, 3:6])) > 1e-3
+    # at rest only omega x (omega x l) remains, |Omega|^2 |l| ~ 5.3e-9 x 26 m ~ 1.4e-7 m/s^2
+    # (measured 7e-6 and 4e-5 m/s; at sea 8e-3 m/s and more)
+    assert np.max(np.abs(y2[:, 3:6] - y0[:, 3:6])) > (1e-3 if "static" not in which else 1e-6)
     d = np.abs(y1 - y0)
     assert np.max(d[:, 0:3]) < 3e-8          # m
     assert np.max(d[:, 3:6]) < 3e-11         # m/s
