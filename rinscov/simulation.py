@@ -2,9 +2,11 @@
 :class:`~rinscov.scenario.Scenario` to a :class:`~rinscov.truth.config.TruthConfig`.
 
 Both layers describe the same vehicle (rest, or a rhumb line with attitude
-oscillation), the same mounts and fusion policy and the same ``fixed``
-(aided), ``free`` or ``damped`` (second- or third-order depth/baro loop, its
-time constant, damping ratio and order) vertical channel.
+oscillation), the same mounts and fusion policy, the same lever arms
+(``Scenario.lever_arms``: where the IMUs and the log sit, and what the
+navigation compensates) and the same ``fixed`` (aided), ``free`` or
+``damped`` (second- or third-order depth/baro loop, its time constant,
+damping ratio and order) vertical channel.
 """
 import math
 from collections.abc import Callable
