@@ -75,7 +75,7 @@ def test_exact_compensation_cancels_the_sensed_lever_terms(which):
     # the sensed terms are large: without the compensation the run is far off
     y2 = _states(base.replace(lever_arms=LeverArms(imus=arms, compensated=False)))
     # at rest only omega x (omega x l) remains, |Omega|^2 |l| ~ 5.3e-9 x 26 m ~ 1.4e-7 m/s^2
-    # (measured 7e-6 and 4e-5 m/s; at sea 8e-3 m/s and more)
+    # (measured 7e-6 and 4e-5 m/s)
     assert np.max(np.abs(y2[:, 3:6] - y0[:, 3:6])) > (1e-3 if "static" not in which else 1e-6)
     d = np.abs(y1 - y0)
     assert np.max(d[:, 0:3]) < 3e-8          # m
