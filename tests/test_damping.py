@@ -359,7 +359,7 @@ def test_log_only_input_matrix_is_the_log_columns_of_the_full_one():
 
 
 @pytest.mark.parametrize("name", ["ship_joint_undamped", "ship_joint_internal", "ship_joint_em_log",
-                                  "submarine_joint_dvl"])
+                                  "ship_joint_lever_arms", "submarine_joint_dvl"])
 def test_builtin_marine_scenarios_match_truth(name):
     """Every built-in marine scenario, 2 h at 100 Hz, deterministic errors
     (the issue's rule); the 72 h runs are scripts/bench_truth.py --linear

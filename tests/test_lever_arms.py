@@ -220,3 +220,21 @@ def test_static_fast_path_equals_the_steps_with_lever_arms(files):
         assert np.max(np.abs(a - b)) < 1e-9 * np.max(np.abs(b))
     i = steps.states.index("imu1.lever_x")
     assert np.any(steps.P[-1][:9, i] != 0)        # the lever-arm states drive the navigation
+
+
+def test_compensated_lever_arms_match_the_truth():
+    """The lever-arm ship with its arms compensated: what is left is the
+    sensors' own errors acting on the sensed lever terms (accelerometer scale
+    and misalignment on ``L l``, the log's on ``omega_eb_b x l_log``), in both
+    models; 2 h at 100 Hz against the truth with the paper scenarios' rule
+    (position within 1 % or 10 m, attitude within 1 % or 0.05 arcsec)."""
+    from dataclasses import replace
+
+    from test_damping import _matches_truth
+    sc = load_scenario(f"{MODELS}/scenarios/ship_joint_lever_arms.toml")
+    comp = replace(sc, duration=2 * 3600.0, lever_arms=replace(sc.lever_arms, compensated=True))
+    bare = replace(comp, lever_arms=LeverArms())
+    _, lin = _matches_truth(comp)
+    ref = propagate_scenario(bare, times=lin.time, covariance=False).y
+    # the residue is there (a model without it differs), and far below the uncompensated error
+    assert np.max(np.abs(lin.y[:, :2] - ref[:, :2])) > 1e-3

@@ -707,6 +707,10 @@ class ErrorModel:
         C_nb = self._vehicle_C_nb(t)
         v = self.trajectory.v_n
         L = np.zeros((len(t), 3, len(LOG_CONSTANTS)))
+        arm = self.lever_arms.log
+        if np.any(arm != 0):
+            # the log senses its own point: its scale and misalignment act on v + C_nb (omega_eb_b x l)
+            v = v + np.einsum("nij,nj->ni", C_nb, np.cross(self._omega_eb_b(t, C_nb), arm))
         L[:, :, 0] = v
         L[:, :, 1:4] = np.matmul(skew(v), C_nb)
         L[:, :, 4:7] = C_nb
@@ -880,6 +884,9 @@ class ErrorModel:
         C_bn = self._vehicle_C_nb(np.array([float(t)]))[0].T
         v = self.trajectory.v_n
         v_b = C_bn @ v
+        if np.any(self.lever_arms.log != 0):
+            # the log senses its own point: scale and misalignment act on v_b + omega_eb_b x l
+            v_b = v_b + np.cross(self._omega_eb_b(np.array([float(t)]), C_bn.T[None])[0], self.lever_arms.log)
         A = np.zeros((3, N_NAV))                 # in terms of the phi-form nav errors
         A[:, PSI] = C_bn @ skew(v)
         A[:, DV] = -C_bn
