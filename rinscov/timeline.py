@@ -17,7 +17,6 @@ from typing import cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.special import fresnel
 
 from .checks import FloatArray
 from .frames import rodrigues_split, rotation
@@ -51,6 +50,7 @@ def _trig_moments(k: int, theta_s: float, w: float, alpha: float, sa: float, sb:
         th_m = theta_s + w * 0.5 * (sa + sb)
         sinc = np.sinc(k * w * d / (2.0 * np.pi))   # sin(x)/x, x = k w d / 2: no cancellation
         return d * math.cos(k * th_m) * sinc, d * math.sin(k * th_m) * sinc
+    from scipy.special import fresnel  # here: scipy costs 0.25 s to import, most commands never get here
     # complete the square: k theta = k c0 + beta sigma^2, sigma = s + w / alpha
     c0 = theta_s - w * w / (2.0 * alpha)
     beta = 0.5 * k * alpha

@@ -9,22 +9,102 @@ Each key names the *kind* of quantity it expects; a quantity of another kind
 error that names the file, the key, the expected and the given dimension.
 Pint treats angles as dimensionless, so rinscov also checks the power of the
 angle unit.
+
+The quantities model files really write (a number and a product or quotient
+of the units of :data:`_UNITS`, ``sqrt(...)`` and integer or half powers of
+them, of the expected kind) are read by a small exact parser without pint:
+importing pint and building its registry cost ~0.4 s, more than the rest of
+``rinscov integrals``.  Anything else (another unit, an expression, a wrong
+dimension) goes to pint, which reads it or writes the error;
+``tests/test_units.py`` checks that both give the same SI value for every
+quantity of the built-in model files and of generated ones.
 """
+import math
 import re
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pint
-from pint.util import to_units_container
 
 from ..checks import FloatArray
 from ..errors import RinscovError
 
-_UREG: pint.UnitRegistry = pint.UnitRegistry()
-_UREG.define("gee = 9.80665 * meter / second ** 2")
-if "ppm" not in _UREG:
-    _UREG.define("ppm = 1e-6")
-if "kn" not in _UREG:
-    _UREG.define("@alias knot = kn")
+if TYPE_CHECKING:
+    import pint
+
+_UREG: "pint.UnitRegistry | None" = None
+
+
+def _registry() -> "pint.UnitRegistry":
+    """The pint registry, built on first use."""
+    global _UREG
+    if _UREG is None:
+        import pint
+        ureg: pint.UnitRegistry = pint.UnitRegistry()
+        ureg.define("gee = 9.80665 * meter / second ** 2")
+        if "ppm" not in ureg:
+            ureg.define("ppm = 1e-6")
+        if "kn" not in ureg:
+            ureg.define("@alias knot = kn")
+        _UREG = ureg
+    return _UREG
+
+
+_G0 = 9.80665
+# unit: (SI factor, (length, time, angle) powers) of the pint-free parser; the
+# factors are pint's definitions (deg = pi / 180 rad, knot = 1852 m / h, ...)
+_UNITS: dict[str, tuple[float, tuple[float, float, float]]] = {
+    "s": (1.0, (0, 1, 0)), "ms": (1e-3, (0, 1, 0)), "min": (60.0, (0, 1, 0)), "h": (3600.0, (0, 1, 0)),
+    "hr": (3600.0, (0, 1, 0)), "hour": (3600.0, (0, 1, 0)), "d": (86400.0, (0, 1, 0)), "day": (86400.0, (0, 1, 0)),
+    "Hz": (1.0, (0, -1, 0)),
+    "rad": (1.0, (0, 0, 1)), "mrad": (1e-3, (0, 0, 1)), "urad": (1e-6, (0, 0, 1)),
+    "deg": (math.pi / 180.0, (0, 0, 1)),
+    "arcsec": (math.pi / 180.0 / 3600.0, (0, 0, 1)),
+    "m": (1.0, (1, 0, 0)), "mm": (1e-3, (1, 0, 0)), "cm": (1e-2, (1, 0, 0)), "km": (1e3, (1, 0, 0)),
+    "kn": (1852.0 / 3600.0, (1, -1, 0)), "knot": (1852.0 / 3600.0, (1, -1, 0)),
+    "gee": (_G0, (1, -2, 0)), "milligee": (_G0 * 1e-3, (1, -2, 0)), "microgee": (_G0 * 1e-6, (1, -2, 0)),
+    "ppm": (1e-6, (0, 0, 0)), "%": (1e-2, (0, 0, 0)), "percent": (1e-2, (0, 0, 0)),
+}
+_NUMBER = re.compile(r"\s*([-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?)\s*(.*?)\s*$")
+_FACTOR = re.compile(r"^\(?\s*([A-Za-z%]+)\s*\)?(?:\s*\*\*\s*(0\.5|1\.5|[123]))?$")
+# kind -> (length, time, angle) powers, as KINDS states them in pint's terms
+_DIMS: dict[str, tuple[float, float, float]] = {
+    "time": (0, 1, 0), "angle": (0, 0, 1), "rate": (0, -1, 1), "angular_accel": (0, -2, 1),
+    "arw": (0, -0.5, 1), "rrw": (0, -1.5, 1), "ratio": (0, 0, 0), "accel": (1, -2, 0), "vrw": (1, -1.5, 0),
+    "arw_accel": (1, -2.5, 0), "length": (1, 0, 0), "speed": (1, -1, 0), "speed_noise": (1, -0.5, 0),
+}
+
+
+def _quick(text: str, kind: str) -> float | None:
+    """SI value of a normalised quantity string of the simple form
+    ``NUMBER UNIT [/ UNIT | * UNIT]...`` (units of :data:`_UNITS`, each
+    optionally ``**0.5``, ``**1.5`` or ``**1..3``) when its dimension is that of
+    ``kind``; None otherwise (pint decides)."""
+    m = _NUMBER.match(text)
+    if m is None:
+        return None
+    value = float(m.group(1))
+    rest = m.group(2)
+    if not rest:
+        return value if _DIMS[kind] == (0, 0, 0) else None
+    dims = [0.0, 0.0, 0.0]
+    sign = 1.0
+    factor = 1.0
+    for k, part in enumerate(re.split(r"(/|(?<!\*)\*(?!\*))", rest)):
+        if k % 2:
+            sign = -1.0 if part == "/" else 1.0
+            continue
+        f = _FACTOR.match(part.strip())
+        if f is None or f.group(1) not in _UNITS:
+            return None
+        scale, d = _UNITS[f.group(1)]
+        p = float(f.group(2)) if f.group(2) else 1.0
+        factor = factor * scale ** (sign * p)
+        for i in range(3):
+            dims[i] += sign * p * d[i]
+    value = value * factor          # one factor, then the number, as pint does
+    if tuple(dims) != _DIMS[kind] or not math.isfinite(value):
+        return None
+    return value
 
 # kind: (pint dimensionality, angle power, human description, example)
 KINDS = {
@@ -80,7 +160,9 @@ def _screen(text: str, where: str, desc: str, example: str) -> None:
                             f"of a unit (|power| <= {MAX_EXPONENT:g}), got {text!r}")
 
 
-def _describe(q: pint.Quantity) -> str:
+def _describe(q: "pint.Quantity") -> str:
+    from pint.util import to_units_container
+
     dim = str(q.dimensionality)
     ang = dict(to_units_container(q.to_base_units().units)).get("radian", 0)
     s = "dimensionless" if dim == "dimensionless" else dim
@@ -116,16 +198,22 @@ def parse(value: object, kind: str, where: str = "value") -> float:
         raise UnitError(f"{where}: expected {desc} such as '{example}', got {value!r}")
     text = _normalise(value)
     _screen(text, where, desc, example)
+    quick = _quick(text, kind)
+    if quick is not None:
+        return quick
+    import pint
+    from pint.util import to_units_container
+    ureg = _registry()
     try:
-        q: pint.Quantity = _UREG.Quantity(text)
+        q: pint.Quantity = ureg.Quantity(text)
     except Exception as exc:   # pint raises several unrelated types (and OverflowError)
         raise UnitError(f"{where}: cannot read {value!r} as {desc} such as '{example}' ({exc})") from None
     if not isinstance(q, pint.Quantity):
-        q = _UREG.Quantity(q)
+        q = ureg.Quantity(q)
     try:
         base = q.to_base_units()
         got_ang = dict(to_units_container(base.units)).get("radian", 0)
-        ref: pint.Quantity = _UREG.Quantity(_normalise(example))
+        ref: pint.Quantity = ureg.Quantity(_normalise(example))
         if q.dimensionality != ref.dimensionality or abs(got_ang - ang_power) > 1e-12:
             raise UnitError(f"{where}: expected {desc} such as '{example}' (dimension {_describe(ref)}), "
                             f"got {value!r} of dimension {_describe(q)}")

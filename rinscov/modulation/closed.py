@@ -31,7 +31,6 @@ from typing import Any, TypeAlias, cast
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.optimize import brentq
 
 from ..checks import FloatArray
 from ..fusion import Selector
@@ -110,6 +109,7 @@ def _roots(tl: Timeline, k: int, ta: float, tb: float, A: float, B: float, C: fl
             fs = f(ts)
             amp = abs(A) + rho + abs(U) * (abs(w) + abs(acc) * pl)
             out.extend(ts[np.abs(fs) <= 1e-14 * amp].tolist())   # zeros on a sample (piece ends)
+            from scipy.optimize import brentq  # only accelerating rotations need it (0.2 s to import)
             for i in np.flatnonzero(fs[:-1] * fs[1:] < 0.0):
                 out.append(brentq(lambda t: float(f(t)), ts[i], ts[i + 1], xtol=1e-15, rtol=8.9e-16))
     return sorted(t for t in out if ta < t < tb)

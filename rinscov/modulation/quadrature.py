@@ -8,8 +8,6 @@ from collections.abc import Callable, Iterable, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.integrate import IntegrationWarning, quad
-from scipy.optimize import brentq
 
 from ..checks import FloatArray
 from ..imu import SensorErrors
@@ -48,6 +46,9 @@ def _unit_errors(t: Term) -> SensorErrors:
 
 def _quadrature(tl: Timeline, t_a: float, t_b: float, lat: float, C_nb: ArrayLike | None, mode: str,
                 terms: Iterable[str], epsrel: float = 1e-13) -> tuple[dict[str, FloatArray], dict[InputKey, float]]:
+    # scipy here, not at import: commands that never integrate by quadrature skip its 0.35 s
+    from scipy.integrate import IntegrationWarning
+    from scipy.optimize import brentq
     _check_mode(mode)
     parsed = _parse_terms(terms)
     lat = _check_lat(lat)
@@ -141,6 +142,7 @@ def _quadrature(tl: Timeline, t_a: float, t_b: float, lat: float, C_nb: ArrayLik
 def _quad_all(fine: Iterable[tuple[float, float]], evaluate: Callable[[float], tuple[FloatArray, FloatArray]],
               parsed: Sequence[Term], out: FloatArray, absin: FloatArray, scale_g: float | np.floating,
               scale_a: float | np.floating, epsrel: float) -> None:
+    from scipy.integrate import quad
     for lo, hi in fine:
         cache: dict[float, tuple[FloatArray, FloatArray]] = {}
 
