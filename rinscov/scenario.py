@@ -490,7 +490,7 @@ class Measurement:
         if self.first > last * (1.0 + 1e-12):
             return np.zeros(0)
         n = int(math.floor((last - self.first) / self.interval * (1.0 + 1e-12) + 1e-9))
-        return np.round(self.first + self.interval * np.arange(n + 1), 9)
+        return np.round(self.first + self.interval * np.arange(n + 1, dtype=float), 9).astype(float)
 
 
 @dataclass(frozen=True)

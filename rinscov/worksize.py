@@ -102,7 +102,7 @@ def _n_states(sc: Scenario) -> int:
 
 
 def linear_work(sc: Scenario, n_outputs: int | None = None, covariance: bool = True, runs: int = 1,
-                what: str = "linear propagation") -> WorkSize:
+                what: str = "linear propagation", keep_covariance: bool = True) -> WorkSize:
     """Work of propagating a scenario's linear error model.
 
     Parameters
@@ -112,7 +112,10 @@ def linear_work(sc: Scenario, n_outputs: int | None = None, covariance: bool = T
     n_outputs : int or None
         Number of output times; None: the scenario's output grid.
     covariance : bool
-        Whether the covariance is propagated and kept.
+        Whether the covariance is propagated.
+    keep_covariance : bool
+        Whether the full covariance is kept at every output time (else only
+        the output variances, see :func:`rinscov.linear.propagate.propagate_scenario`).
     runs : int
         Number of propagations of this size (a consider analysis runs two).
     what : str
@@ -129,7 +132,7 @@ def linear_work(sc: Scenario, n_outputs: int | None = None, covariance: bool = T
     else:
         steps = all_steps + outs
         how = f"step by step: {sc.duration:g} s at {sc.step:g} s = {all_steps:.3g} steps"
-    per_output = (n + (n * n if covariance else 0)) * 8.0
+    per_output = (n + 9 + ((10 + (n * n if keep_covariance else 0)) if covariance else 0)) * 8.0
     return WorkSize(what=what, operations=runs * steps * n * n, samples=0.0, output_bytes=runs * outs * per_output,
                     updates=0.0, states=n, detail=f"{n} states; {how}")
 

@@ -1,7 +1,7 @@
 """All benchmarks: the linear model's fast path and the truth simulator.
 
 Prints throughput and ratios; compare ratios within one run (the machine is
-noisy).  ``python scripts/bench.py [linear|truth|marine|startup]``.
+noisy).  ``python scripts/bench.py [linear|truth|marine|startup|memory]``.
 """
 import os
 import sys
@@ -10,7 +10,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 
 def main(argv=None):
-    which = (argv if argv is not None else sys.argv[1:]) or ["linear", "truth", "marine", "startup"]
+    which = (argv if argv is not None else sys.argv[1:]) or ["linear", "truth", "marine", "startup", "memory"]
     if "linear" in which:
         import bench_linear
         bench_linear.main([])
@@ -23,6 +23,9 @@ def main(argv=None):
     if "startup" in which:
         import bench_startup
         bench_startup.main([])
+    if "memory" in which:
+        import bench_memory
+        bench_memory.main([])
     return 0
 
 

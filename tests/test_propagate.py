@@ -200,3 +200,34 @@ def test_result_exports(files):
     doc = json.loads(r.to_json())
     assert doc["states"][:3] == ["psi_E", "psi_N", "psi_U"]
     np.testing.assert_allclose(doc["columns"]["pos_H_m"], r.horizontal)
+
+
+@pytest.mark.parametrize("method", ["fast", "steps"])
+def test_kept_outputs_equal_the_full_covariance(files, method, monkeypatch):
+    """keep_covariance=False keeps the output variances only, an array of
+    times the full covariance there: the same numbers as the full result
+    (y_var = diag(H P H^T), y_cov_EN its east-north element), and the step
+    path cut into chunks of 3 output times equals the one in a single block
+    (outputs are grid points)."""
+    import rinscov.linear.propagate as propagate
+    sc = Scenario("j", (files["imu1"], files["imu2"]), schedule=files["joint"], latitude=0.53, duration=3 * 3600.0,
+                  initial=InitialErrors(position=[10.0, 10.0, 0.0]))
+    t = np.arange(0.0, sc.duration + 1, 600.0)
+    full = propagate_scenario(sc, times=t, method=method)
+    H = ErrorModel(sc).output_map(0.0)
+    HPH = np.einsum("ij,njk,lk->nil", H, full.P, H)
+    assert relerr(full.y_var, np.einsum("nii->ni", HPH)) < 1e-13
+    assert relerr(full.y_cov_EN, HPH[:, 0, 1]) < 1e-13 and np.max(np.abs(full.y_cov_EN)) > 0
+    monkeypatch.setattr(propagate, "CHUNK", 3)
+    lean = propagate_scenario(sc, times=t, method=method, keep_covariance=[t[4], t[-1]])
+    assert lean.P is None and list(lean.P_times) == [t[4], t[-1]]
+    assert relerr(lean.P_kept, full.P[[4, -1]]) < 1e-13
+    nn = ErrorModel(sc).n_nav
+    assert lean.x_states == full.states[:nn] and np.array_equal(lean.state("dr_E"), lean.x[:, 6])
+    with pytest.raises(PropagationError):
+        lean.state("imu1.gyro_bias_x")
+    for a, b in ((lean.x, full.x[:, :nn]), (lean.y, full.y), (lean.y_var, full.y_var),
+                 (lean.y_cov_EN, full.y_cov_EN)):
+        assert relerr(a, b) < 1e-13
+    with pytest.raises(PropagationError):
+        propagate_scenario(sc, times=t, keep_covariance=[123.0])

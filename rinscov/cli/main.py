@@ -224,9 +224,11 @@ def cmd_propagate(args: argparse.Namespace) -> int:
     _writable(args.csv, "--csv")
     _writable(args.json, "--json")
     times = _times(args.times) if args.times else None
-    sc = _scenario(args, n_outputs=None if times is None else len(times), covariance=not args.no_covariance)
+    sc = _scenario(args, n_outputs=None if times is None else len(times), covariance=not args.no_covariance,
+                   keep_covariance=False)
+    # the output variances only: the memory does not grow with the state covariance per output time
     res = propagate_scenario(sc, times=times, covariance=not args.no_covariance,
-                             progress=_progress("propagate", args.quiet))
+                             progress=_progress("propagate", args.quiet), keep_covariance=False)
     if args.csv:
         write_atomic(args.csv, res.to_csv())
     if args.json:

@@ -21,7 +21,7 @@ quantity of the built-in model files and of generated ones.
 """
 import math
 import re
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -212,7 +212,7 @@ def parse(value: object, kind: str, where: str = "value") -> float:
         q = ureg.Quantity(q)
     try:
         base = q.to_base_units()
-        got_ang = dict(to_units_container(base.units)).get("radian", 0)
+        got_ang = float(cast(float, dict(to_units_container(base.units)).get("radian", 0)))
         ref: pint.Quantity = ureg.Quantity(_normalise(example))
         if q.dimensionality != ref.dimensionality or abs(got_ang - ang_power) > 1e-12:
             raise UnitError(f"{where}: expected {desc} such as '{example}' (dimension {_describe(ref)}), "

@@ -62,8 +62,12 @@ GRID_TOL = 1e-9          # s: grid points closer than this are merged
 BATCH = 2048             # sub-intervals per vectorised batch
 TINY_INPUT = {1: 1e-14, 2: 1e-10}   # rad/s, m/s^2: inputs this small have no kink worth splitting at
 METHODS = ("auto", "fast", "steps")
+CHUNK = 256              # output times per advance of the step path (bounds the saved block)
 Progress: TypeAlias = Callable[[float, float], object]
 """A progress callback, called as ``progress(done, total)``."""
+Sink: TypeAlias = Callable[[int, "FloatArray", "list[FloatArray]"], object]
+"""Receives ``(i, X, covs)`` at output time ``times[i]``: what it keeps is
+all the propagation keeps (:func:`run`)."""
 NoiseBlocks: TypeAlias = tuple[FloatArray, FloatArray | None, FloatArray | None]
 """``(Qnn, Qns, Qss)`` of one noise group over a batch of sub-intervals (the
 last two None when no source of the group drives sensor states)."""
@@ -617,7 +621,7 @@ def _checkpoints(times: Iterable[float], updates: Iterable[UpdateEvent]) -> Floa
 def run(model: ErrorModel, times: ArrayLike, X0: ArrayLike, covs0: Sequence[ArrayLike], method: str = "auto",
         step: float | None = None, quad_nodes: int = 4, groups: Iterable[Iterable[NoiseSource]] | None = None,
         updates: Iterable[UpdateEvent] = (),
-        progress: Progress | None = None) -> tuple[FloatArray, list[FloatArray], str]:
+        progress: Progress | None = None, sink: Sink | None = None) -> tuple[FloatArray, list[FloatArray], str]:
     """Propagate deterministic columns ``X0`` (N, c) and covariances
     ``covs0`` (one per noise group) to the sorted ``times`` (s, >= 0).
 
@@ -639,10 +643,16 @@ def run(model: ErrorModel, times: ArrayLike, X0: ArrayLike, covs0: Sequence[Arra
         Measurement updates or resets, at positive times.
     progress : callable (done, total) or None
         Called as the propagation advances.
+    sink : callable (i, X, covs) or None
+        Called at each output time ``times[i]`` with the state columns and
+        covariances there (arrays the propagation goes on to overwrite: copy
+        what is kept).  With a sink nothing is stacked, so memory does not
+        grow with the number of output times.
 
     Returns
     -------
-    X (n_t, N, c), covs list of (n_t, N, N), method used.
+    X (n_t, N, c), covs list of (n_t, N, N) (empty (0, ...) arrays with a
+    sink), method used.
     """
     times = np.asarray(times, dtype=float)
     if times.ndim != 1 or len(times) == 0:
@@ -663,47 +673,52 @@ def run(model: ErrorModel, times: ArrayLike, X0: ArrayLike, covs0: Sequence[Arra
         raise PropagationError("one initial covariance per noise group is needed")
     X = np.array(X0, dtype=float, order="C")
     covs = [np.array(P, dtype=float, order="C") for P in covs0]
-    if use_fast:
-        return _run_fast(prop, times, X, covs, updates, progress) + ("fast",)
-    return _run_steps(prop, times, X, covs, updates, progress) + ("steps",)
+    n_keep = 0 if sink is not None else len(times)
+    Xs = np.zeros((n_keep,) + X.shape)
+    Ps = [np.zeros((n_keep,) + P.shape) for P in covs]
+
+    def stack(i: int, X: FloatArray, covs: list[FloatArray]) -> None:
+        Xs[i] = X
+        for g, P in enumerate(covs):
+            Ps[g][i] = P
+    driver = _run_fast if use_fast else _run_steps
+    driver(prop, times, X, covs, updates, progress, sink if sink is not None else stack)
+    return Xs, Ps, "fast" if use_fast else "steps"
 
 
 def _run_steps(prop: Propagator, times: FloatArray, X: FloatArray, covs: list[FloatArray],
-               updates: Sequence[UpdateEvent], progress: Progress | None) -> tuple[FloatArray, list[FloatArray]]:
+               updates: Sequence[UpdateEvent], progress: Progress | None, sink: Sink) -> None:
     cps = _checkpoints(times, updates)
     ev = {float(e.time): e for e in updates}
-    Xs = np.zeros((len(times),) + X.shape)
-    Ps = [np.zeros((len(times),) + P.shape) for P in covs]
     out_index = {float(t): i for i, t in enumerate(times)}
     t_now = 0.0
     if 0.0 in out_index:
-        Xs[out_index[0.0]] = X
-        for g, P in enumerate(covs):
-            Ps[g][out_index[0.0]] = P
-    # stretches between update events
+        sink(out_index[0.0], X, covs)
+    # stretches between update events, advanced CHUNK output times at a time
+    # (outputs are grid points, so the grid is the same as in one advance)
     bounds = [t for t in cps if t in ev] + ([cps[-1]] if cps[-1] not in ev else [])
     total = max(cps[-1], 1e-30)
     for t_end in bounds:
         if t_end <= t_now:
             continue
-        inside = [t for t in times if t_now < t <= t_end]
+        inside = [float(t) for t in times if t_now < t <= t_end]
+        ends = inside[CHUNK - 1::CHUNK]
+        if not ends or ends[-1] != t_end:
+            ends.append(t_end)
+        for t_stop in ends:
+            part = [t for t in inside if t_now < t <= t_stop]
 
-        def prog(done: float, tot: float, t0: float = t_now, t1: float = t_end) -> None:
-            if progress is not None:
-                progress(t0 + (t1 - t0) * done / tot, total)
-        Xo, Po = prop.advance(t_now, t_end, X, covs, inside, prog)
-        for j, t in enumerate(inside):
-            Xs[out_index[float(t)]] = Xo[j]
-            for g in range(len(covs)):
-                Ps[g][out_index[float(t)]] = Po[g][j]
-        t_now = t_end
+            def prog(done: float, tot: float, t0: float = t_now, t1: float = t_stop) -> None:
+                if progress is not None:
+                    progress(t0 + (t1 - t0) * done / tot, total)
+            Xo, Po = prop.advance(t_now, t_stop, X, covs, part, prog)
+            for j, t in enumerate(part):
+                sink(out_index[t], Xo[j], [P[j] for P in Po])
+            t_now = t_stop
         if t_end in ev:
             X, covs = _apply_event(ev[t_end], t_end, X, covs)
             if t_end in out_index:   # outputs at an update time are the posterior
-                Xs[out_index[t_end]] = X
-                for g, P in enumerate(covs):
-                    Ps[g][out_index[t_end]] = P
-    return Xs, Ps
+                sink(out_index[t_end], X, covs)
 
 
 def _apply_event(event: UpdateEvent, t: float, X: FloatArray,
@@ -719,7 +734,7 @@ def _apply_event(event: UpdateEvent, t: float, X: FloatArray,
 
 
 def _run_fast(prop: Propagator, times: FloatArray, X: FloatArray, covs: list[FloatArray],
-              updates: Sequence[UpdateEvent], progress: Progress | None) -> tuple[FloatArray, list[FloatArray]]:
+              updates: Sequence[UpdateEvent], progress: Progress | None, sink: Sink) -> None:
     model = prop.model
     T = model.period
     cps = _checkpoints(times, updates)
@@ -754,8 +769,6 @@ def _run_fast(prop: Propagator, times: FloatArray, X: FloatArray, covs: list[Flo
         return X, covs
 
     out_index = {float(t): i for i, t in enumerate(times)}
-    Xs = np.zeros((len(times),) + X.shape)
-    Ps = [np.zeros((len(times),) + P.shape) for P in covs]
     cur_n, cur_j = 0, 0
     for c, (t, n, j) in enumerate(zip(cps, n_cyc, j_of)):
         if n > cur_n:
@@ -775,12 +788,9 @@ def _run_fast(prop: Propagator, times: FloatArray, X: FloatArray, covs: list[Flo
         if float(t) in ev:
             X, covs = _apply_event(ev[float(t)], float(t), X, covs)
         if float(t) in out_index:
-            Xs[out_index[float(t)]] = X
-            for g, P in enumerate(covs):
-                Ps[g][out_index[float(t)]] = P
+            sink(out_index[float(t)], X, covs)
         if progress is not None:
             progress(0.5 + 0.5 * (c + 1) / len(cps), 1.0)
-    return Xs, Ps
 
 
 # ============================================================== results
@@ -794,12 +804,23 @@ class PropagationResult:
     formulation : "psi" or "phi"
     states : tuple of str, names of the N states
     time : (n,) s
-    x : (n, N) deterministic error trajectory (stated values), SI
-    P : (n, N, N) covariance (stated values as 1-sigma) or None
+    x : (n, N) deterministic error trajectory (stated values), SI; only the
+        navigation block (n, n_nav) when the full covariance is not kept
+        (its columns are ``x_states``)
+    P : (n, N, N) covariance (stated values as 1-sigma), or None (no
+        covariance, or not kept: see ``P_times``)
     outputs : tuple of str, :data:`rinscov.linear.errormodel.OUTPUTS`
     y : (n, 9) deterministic navigation output errors (m, m/s, rad)
     y_var : (n, 9) their variances, or None
     method : "fast" or "steps"
+    meta : dict, settings of the run
+    y_cov_EN : (n,) covariance of the east and north position errors, m^2,
+        or None (with ``y_var``, the horizontal error ellipse)
+    P_times : (m,) s, the times at which the full covariance ``P_kept`` is
+        kept when ``P`` is not (:func:`propagate_scenario`'s ``keep_covariance``)
+    P_kept : (m, N, N) or None
+    x_states : tuple of str, names of the columns of ``x`` (``states`` or its
+        navigation block); empty means ``states``
     """
     scenario: str
     formulation: str
@@ -812,10 +833,21 @@ class PropagationResult:
     y_var: FloatArray | None
     method: str
     meta: dict[str, Any] = field(default_factory=dict)
+    y_cov_EN: FloatArray | None = None
+    P_times: FloatArray = field(default_factory=lambda: np.zeros(0))
+    P_kept: FloatArray | None = None
+    x_states: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        if not self.x_states:
+            self.x_states = self.states
 
     def state(self, name: str) -> FloatArray:
         """Deterministic trajectory of one state, (n,)."""
-        return self.x[:, self.states.index(name)]
+        if name not in self.x_states:
+            raise PropagationError(f"state {name!r} is not kept (only the navigation block is when the full "
+                                   "covariance is not: keep_covariance=True keeps every state)")
+        return self.x[:, self.x_states.index(name)]
 
     @property
     def sigma(self) -> FloatArray | None:
@@ -842,7 +874,7 @@ class PropagationResult:
             for i, name in enumerate(self.outputs):
                 cols[f"{name}_sigma_{units[name[:3]]}"] = np.sqrt(np.maximum(self.y_var[:, i], 0.0))
             cols["pos_H_sigma_m"] = cast(FloatArray, self.horizontal_sigma)     # y_var is given
-        for i, name in enumerate(self.states):
+        for i, name in enumerate(self.x_states):
             if "." not in name or name.startswith("loop."):      # the navigation block
                 cols[f"x.{name}"] = self.x[:, i]
         return cols
@@ -873,7 +905,8 @@ class PropagationResult:
 def propagate_scenario(scenario: Scenario, times: ArrayLike | None = None, covariance: bool = True,
                        progress: Progress | None = None, formulation: str = "psi", method: str = "auto",
                        step: float | None = None, quad_nodes: int = 4,
-                       updates: Sequence[UpdateEvent] = ()) -> PropagationResult:
+                       updates: Sequence[UpdateEvent] = (),
+                       keep_covariance: bool | ArrayLike = True) -> PropagationResult:
     """Deterministic error trajectory and covariance of a scenario.
 
     Parameters
@@ -887,6 +920,13 @@ def propagate_scenario(scenario: Scenario, times: ArrayLike | None = None, covar
     step : s, or None (``scenario.step``)
     quad_nodes : Gauss-Legendre nodes per varying sub-interval
     updates : sequence of :class:`UpdateEvent`
+    keep_covariance : bool or array of s
+        True: keep the full covariance at every output time (``P``, n x N x N:
+        38 KB per time for 69 states); False: keep only the output variances
+        ``y_var`` and ``y_cov_EN``; an array of times (each one of ``times``):
+        those, and the full covariance at them (``P_times``, ``P_kept``).
+        Without ``P``, ``x`` keeps the navigation block only, and the memory
+        per output time is ~300 bytes (``x``, ``y``, ``y_var``).
 
     Returns
     -------
@@ -899,16 +939,39 @@ def propagate_scenario(scenario: Scenario, times: ArrayLike | None = None, covar
     groups: list[list[NoiseSource]] | None = None if covariance else []
     if not covariance and updates:
         raise PropagationError("updates need the covariance")
-    X, covs, used = run(model, times, x0, covs0, method=method, step=step, quad_nodes=quad_nodes,
-                        groups=groups, updates=updates, progress=progress)
-    x = X[:, :, 0]
-    P = covs[0] if covariance else None
-    H = np.stack([model.output_map(t)[:, :] for t in times]) if not model.trajectory.static \
-        else np.broadcast_to(model.output_map(0.0), (len(times), 9, model.n))
-    y = np.einsum("tij,tj->ti", H, x)
-    y_var = np.einsum("tij,tjk,tik->ti", H, cast(FloatArray, P), H) if covariance else None
+    keep_all = keep_covariance is True
+    kept_t = np.zeros(0) if isinstance(keep_covariance, bool) else np.asarray(keep_covariance, dtype=float).ravel()
+    kept_i = np.searchsorted(times, kept_t) if len(kept_t) else np.zeros(0, dtype=int)
+    if len(kept_t) and (np.any(kept_i >= len(times)) or np.any(times[np.minimum(kept_i, len(times) - 1)] != kept_t)):
+        raise PropagationError("keep_covariance times must be output times")
+    n, N = len(times), model.n
+    x_states = model.states if keep_all else model.states[:model.n_nav]
+    x = np.zeros((n, len(x_states)))
+    y = np.zeros((n, 9))
+    y_var = np.zeros((n, 9)) if covariance else None
+    y_cov = np.zeros(n) if covariance else None
+    P = np.zeros((n, N, N)) if covariance and keep_all else None
+    P_kept = np.zeros((len(kept_t), N, N)) if covariance and len(kept_t) else None
+    slot = {int(i): k for k, i in enumerate(kept_i)}
+    H_static = model.output_map(0.0) if model.trajectory.static else None
+
+    def outputs(i: int, X: FloatArray, covs: list[FloatArray]) -> None:
+        H = H_static if H_static is not None else model.output_map(float(times[i]))
+        x[i] = X[:len(x_states), 0]
+        y[i] = H @ X[:, 0]
+        if covariance:
+            HP = H @ covs[0]
+            cast(FloatArray, y_var)[i] = np.sum(HP * H, axis=1)
+            cast(FloatArray, y_cov)[i] = HP[0] @ H[1]
+            if P is not None:
+                P[i] = covs[0]
+            if i in slot:
+                cast(FloatArray, P_kept)[slot[i]] = covs[0]
+    _, _, used = run(model, times, x0, covs0, method=method, step=step, quad_nodes=quad_nodes,
+                     groups=groups, updates=updates, progress=progress, sink=outputs)
     return PropagationResult(scenario=scenario.name, formulation=formulation, states=model.states,
                              time=times, x=x, P=P, outputs=OUTPUTS, y=y, y_var=y_var, method=used,
                              meta={"step_s": float(step or scenario.step), "quad_nodes": quad_nodes,
                                    "vertical": scenario.vertical.mode,
-                                   "latitude_deg": math.degrees(scenario.latitude)})
+                                   "latitude_deg": math.degrees(scenario.latitude)},
+                             y_cov_EN=y_cov, P_times=kept_t, P_kept=P_kept, x_states=x_states)
