@@ -1,6 +1,7 @@
 """Clean ends on signals: SIGTERM during a write leaves no temporary file and
 the old file whole; SIGTERM or Ctrl-C to a Monte Carlo ends its worker
-processes with it; a finished Monte Carlo leaves no process behind."""
+processes with it; a finished Monte Carlo leaves no defunct process, and no
+process at all once its pool is shut down (as at exit)."""
 import os
 import signal
 import subprocess
@@ -12,7 +13,7 @@ import pytest
 
 from rinscov.earth import DEG, DEG_PER_H
 from rinscov.imu import ImuErrors, SensorErrors
-from rinscov.truth import TruthConfig, monte_carlo
+from rinscov.truth import TruthConfig, monte_carlo, montecarlo
 
 from conftest import ROOT
 
@@ -37,6 +38,18 @@ def slow_write_atomic(path, data):
 
 rinscov.atomic.write_atomic = slow_write_atomic
 sys.exit(main(sys.argv[1:]))
+"""
+
+# the command line, the machine counted as idle: the worker rule then depends on the work only
+# (6 runs x 12 h at 100 Hz of two IMUs pay for two workers), not on what else runs meanwhile
+IDLE_MACHINE = """
+import sys
+from rinscov.truth import montecarlo
+from rinscov.cli.main import main
+
+montecarlo._free_cores = lambda cpus, interval=0.1: float(cpus)
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
 """
 
 
@@ -95,8 +108,10 @@ def _ignores_sigint(pid):
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 @pytest.mark.parametrize("how", ["sigterm", "ctrl-c"])
-def test_interrupted_monte_carlo_ends_its_workers(how):
-    cmd = [sys.executable, "-m", "rinscov.cli", "simulate", os.path.join("models", "scenarios", "paper_joint.toml"),
+def test_interrupted_monte_carlo_ends_its_workers(how, tmp_path):
+    driver = tmp_path / "driver.py"
+    driver.write_text(IDLE_MACHINE)
+    cmd = [sys.executable, str(driver), "simulate", os.path.join("models", "scenarios", "paper_joint.toml"),
            "--monte-carlo", "6", "--duration", "12h", "--workers", "2", "--quiet"]
     proc = subprocess.Popen(cmd, cwd=ROOT, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)       # its own process group, as a terminal gives it
@@ -127,14 +142,45 @@ def test_interrupted_monte_carlo_ends_its_workers(how):
     assert "Traceback" not in err, err
 
 
-def test_finished_monte_carlo_leaves_no_process():
+def _zombie_children(pid):
+    """Defunct children of ``pid``, from /proc (state Z)."""
+    out = []
+    for task in os.listdir(f"/proc/{pid}/task"):
+        try:
+            with open(f"/proc/{pid}/task/{task}/children") as fh:
+                kids = [int(c) for c in fh.read().split()]
+        except OSError:
+            continue
+        for c in kids:
+            try:
+                with open(f"/proc/{c}/stat") as fh:
+                    state = fh.read().rsplit(")", 1)[1].split()[0]
+            except OSError:
+                continue
+            if state == "Z":
+                out.append(c)
+    return out
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_finished_monte_carlo_leaves_no_process(monkeypatch):
+    monkeypatch.setattr(montecarlo, "choose_workers", lambda n_runs, run_s, workers=None, **kw: workers or 2)
     sig = ImuErrors("sig", gyro=SensorErrors(bias=[0.01 * DEG_PER_H, 0.01 * DEG_PER_H, 0.0]))
     cfg = TruthConfig(imus=(sig,), latitude=30 * DEG, duration=600.0, sample_rate=5.0, output_interval=300.0,
                       noise=False)
     me = psutil.Process()
+    montecarlo.shutdown_pool()
     before = {p.pid for p in me.children(recursive=True)}
-    res = monte_carlo(cfg, 3, workers=2, seed=1)
-    assert res.metadata["executed_on"] == "processes:2"
+    for _ in range(2):
+        res = monte_carlo(cfg, 3, workers=2, seed=1)
+        assert res.metadata["executed_on"] == "processes:2"
+        assert _zombie_children(os.getpid()) == []
+        new = [p for p in me.children(recursive=True) if p.pid not in before]
+        # the two started workers wait for the next Monte Carlo, and nothing is defunct
+        assert len([p for p in new if "spawn_main" in _cmdline(p)]) == 2
+        assert [p.pid for p in new if not _alive(p)] == []
+    montecarlo.shutdown_pool()
+    assert _zombie_children(os.getpid()) == []
     new = [p for p in me.children(recursive=True) if p.pid not in before]
     # multiprocessing's resource tracker lives as long as this process; nothing else may stay, not even defunct
     left = [(p.pid, p.status(), _cmdline(p)) for p in new if "resource_tracker" not in _cmdline(p) or not _alive(p)]

@@ -13,31 +13,45 @@ parameters, the second the run's noise (which spawns one stream per IMU).
 A run's output therefore depends only on the root seed and its index, not
 on the number of workers, their order, or where they run.
 
-Execution: serially in this process (``workers=1``), on local processes
-(:class:`concurrent.futures.ProcessPoolExecutor`, ``spawn`` start method,
-``workers`` processes, by default one per CPU), or on a Dask distributed
-cluster (``scheduler``: an address such as ``"tcp://host:8786"``, or a
-``distributed.Client`` / cluster object).  ``progress(done, total)`` is
-called after every finished run.
+Execution: serially in this process, on local worker processes
+(:class:`concurrent.futures.ProcessPoolExecutor`, ``spawn`` start method), or
+on a Dask distributed cluster (``scheduler``: an address such as
+``"tcp://host:8786"``, or a ``distributed.Client`` / cluster object).
+``progress(done, total)`` is called after every finished run.
+
+Worker processes (:func:`choose_workers`): starting one costs about
+:data:`START_SECONDS` (spawn, imports, loading the compiled kernels), a run
+about its IMU samples at :data:`SAMPLES_PER_SECOND`; processes are used only
+when their estimated wall time beats serial by the margin :data:`PAYOFF`, on
+the cores found free.  ``workers`` (by default the usable cores) is an upper
+bound, reduced (down to 1: serial) when the work does not pay for the start-up.
+The workers are started once per process and reused by the next Monte
+Carlo with the same number of workers (:func:`shutdown_pool`, called at
+exit, ends them); while they start, this process runs runs itself.  Results
+are in run order and bit-for-bit those of a serial run.
 
 Interruption: on any exception while local processes run (Ctrl-C, SIGTERM
 raised as an exception by the command line, a failed run), the runs not
 started are cancelled and the worker processes are terminated and joined
 before the exception goes on; the workers ignore SIGINT, so a Ctrl-C from a
-terminal is handled once, by the parent.  A finished pool is shut down and
-joined, so no process is left behind.
+terminal is handled once, by the parent.  The pool is shut down and its
+workers joined at exit (or by :func:`shutdown_pool`), so no process, not even
+a defunct one, is left behind.
 """
+import atexit
+import math
 import multiprocessing
 import os
 import signal
 import time as _time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from typing import TypeAlias, cast
 
 import numpy as np
 
 from ..checks import FloatArray
+from ..worksize import truth_work
 from .config import TruthConfig, TruthConfigError
 from .inject import draw_errors, draw_lever_offsets, draw_log, parameter_vector
 from .results import MonteCarloResult, run_metadata
@@ -74,7 +88,9 @@ def monte_carlo(config: TruthConfig, n_runs: int, workers: int | None = None, sc
         Its IMU sets give the sigmas; its ``seed`` is not used (see ``seed``).
     n_runs : int
     workers : int or None
-        Local processes (None: one per CPU; 1: serially in this process).
+        Upper bound on the local worker processes (None: the usable cores;
+        1: serially in this process); fewer, down to serial, when the work
+        does not pay for starting them (:func:`choose_workers`).
     scheduler : str, distributed.Client or cluster, optional
         Run on this Dask cluster instead of local processes.
     progress : callable or None, ``progress(done, total)``
@@ -104,25 +120,16 @@ def monte_carlo(config: TruthConfig, n_runs: int, workers: int | None = None, sc
         if progress is not None:
             progress(done, n_runs)
 
+    k = 1 if scheduler is not None else choose_workers(n_runs, run_seconds(config), workers)
     if scheduler is not None:
         where = _run_dask(tasks, scheduler, collect)
-    elif workers == 1:
+    elif k == 1:
         for t in tasks:
             collect(*_task(t))
         where = "serial"
     else:
-        k = workers or os.cpu_count() or 1
-        ctx = multiprocessing.get_context("spawn")
-        pool = ProcessPoolExecutor(max_workers=min(k, n_runs), mp_context=ctx, initializer=_ignore_sigint)
-        try:
-            futs = [pool.submit(_task, t) for t in tasks]
-            for f in as_completed(futs):
-                collect(*f.result())
-        except BaseException:
-            _end_pool(pool)
-            raise
-        pool.shutdown(wait=True)
-        where = f"processes:{min(k, n_runs)}"
+        _run_pool(tasks, k, collect)
+        where = f"processes:{k}"
     errors = np.stack([r[0] for r in results])
     params = np.stack([r[1] for r in results])
     meta = run_metadata(config, root, n_runs=n_runs, draw=draw, executed_on=where,
@@ -130,9 +137,180 @@ def monte_carlo(config: TruthConfig, n_runs: int, workers: int | None = None, sc
     return MonteCarloResult(time=results[0][2], errors=errors, parameters=params, metadata=meta)
 
 
-def _ignore_sigint() -> None:
-    """Worker initializer: Ctrl-C is the parent's to handle (it ends the workers)."""
+SAMPLES_PER_SECOND = 1.2e7
+"""Truth-run throughput of one core, IMU samples per second (generation,
+errors and navigation).  The fastest measured case (a still vehicle, 100 Hz,
+two-sample algorithm, ``scripts/bench_montecarlo.py``): an upper bound, so
+that the cost of a run is never overestimated."""
+
+RUN_OVERHEAD_SECONDS = 0.003
+"""Fixed cost of one run (drawing, set-up, output) and of handing it to a worker."""
+
+START_SECONDS = 1.0
+"""Wall time to start a worker process when the machine is otherwise idle:
+spawn, import of :mod:`rinscov.truth`, loading the compiled kernels
+(``scripts/bench_montecarlo.py`` measures it)."""
+
+PAYOFF = 0.9
+"""Processes are used only when their estimated wall time is below this
+fraction of the serial one (the estimate's error and the machine's noise)."""
+
+
+def run_seconds(config: TruthConfig) -> float:
+    """Estimated CPU time of one run of ``config``: its IMU samples (duration x
+    sample rate x IMUs) at :data:`SAMPLES_PER_SECOND`, plus
+    :data:`RUN_OVERHEAD_SECONDS`."""
+    samples = truth_work(config.duration, config.sample_rate, config.output_interval).samples
+    return samples * len(config.imus) / SAMPLES_PER_SECOND + RUN_OVERHEAD_SECONDS
+
+
+def _cpus() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):        # not Linux
+        return os.cpu_count() or 1
+
+
+def _free_cores(cpus: int, interval: float = 0.1) -> float:
+    """Cores not busy with other work over ``interval`` s (this process sleeps
+    meanwhile, so its own core counts as free), from ``/proc/stat``; between 1
+    and ``cpus``; ``cpus`` where it cannot be read."""
+    def idle_total() -> tuple[int, int]:
+        with open("/proc/stat") as fh:
+            f = [int(x) for x in fh.readline().split()[1:]]
+        return f[3] + f[4], sum(f[:8])                 # idle + iowait, all but guest time
+    try:
+        i0, t0 = idle_total()
+        _time.sleep(interval)
+        i1, t1 = idle_total()
+    except (OSError, ValueError, IndexError):
+        return float(cpus)
+    if t1 <= t0:
+        return float(cpus)
+    return min(float(cpus), max(1.0, cpus * (i1 - i0) / (t1 - t0)))
+
+
+def parallel_seconds(n_runs: int, run_s: float, k: int, cores: float, start_s: float) -> float:
+    """Estimated wall time of ``n_runs`` runs of ``run_s`` s on ``k`` worker
+    processes sharing ``cores`` free cores, the workers taking ``start_s`` s
+    to start (0 for a started pool).  While the workers start, this process
+    runs runs itself (the ``k + 1`` processes share the cores); the rest go
+    to the ``k`` workers, in rounds of ``k`` runs, each round slowed by
+    ``k / cores`` when the workers outnumber the cores."""
+    slow = max(1.0, k / cores)
+    if start_s <= 0:
+        return math.ceil(n_runs / k) * run_s * slow
+    share = min(1.0, cores / (k + 1))               # of a core, while the k workers start
+    own = min(n_runs, math.floor(start_s / run_s))  # runs done here meanwhile
+    return max(start_s, own * run_s) / share + math.ceil((n_runs - own) / k) * run_s * slow
+
+
+def choose_workers(n_runs: int, run_s: float, workers: int | None = None, cpus: float | None = None,
+                   start_s: float | None = None) -> int:
+    """Number of worker processes for ``n_runs`` runs of ``run_s`` s each (1:
+    serially in this process).
+
+    The rule: ``k`` processes (2 <= k <= the upper bound) are used when the
+    estimated wall time :func:`parallel_seconds` of the best ``k`` is below
+    :data:`PAYOFF` times the serial time ``n_runs x run_s``; otherwise the
+    runs are serial.  The upper bound is ``workers`` when given (an explicit
+    number is a bound, reduced when the work does not pay for starting the
+    processes), else the number of usable cores; never more than ``n_runs``.
+    ``cpus`` is the number of free cores; None: the usable cores, and, when
+    processes would pay on all of them, the cores found idle over 0.1 s
+    (other work on the machine).  ``start_s`` (default :data:`START_SECONDS`,
+    0 when this process already has ``k`` started workers) is the start-up
+    cost.
+    """
+    c = float(cpus) if cpus is not None else float(_cpus())
+    bound = min(workers if workers is not None else max(1, int(c)), n_runs)
+
+    def best(cores: float) -> int:
+        serial = n_runs * run_s
+        k_best, t_best = 1, serial
+        for k in range(2, bound + 1):
+            s = start_s if start_s is not None else (0.0 if _pool_ready(k) else START_SECONDS)
+            t = parallel_seconds(n_runs, run_s, k, cores, s)
+            if t < t_best:
+                k_best, t_best = k, t
+        return k_best if t_best < PAYOFF * serial else 1
+
+    k = best(c)
+    if k > 1 and cpus is None:
+        k = best(_free_cores(int(c)))
+    return k
+
+
+# the worker processes, started at the first parallel Monte Carlo and reused by the next ones
+_pool: ProcessPoolExecutor | None = None
+_pool_size = 0
+_pool_pid = 0
+_pool_warm = False          # its workers have run a run
+
+
+def _pool_ready(k: int) -> bool:
+    """Whether this process has a pool of ``k`` started workers."""
+    return _pool is not None and _pool_size == k and _pool_pid == os.getpid() and _pool_warm
+
+
+def _get_pool(k: int, config: TruthConfig) -> ProcessPoolExecutor:
+    """The pool of ``k`` workers, started (and the previous one of another
+    size shut down) when needed."""
+    global _pool, _pool_size, _pool_pid
+    if _pool is not None and _pool_size == k and _pool_pid == os.getpid():
+        return _pool
+    shutdown_pool()
+    ctx = multiprocessing.get_context("spawn")
+    warm = config.replace(duration=config.output_interval)
+    _pool = ProcessPoolExecutor(max_workers=k, mp_context=ctx, initializer=_start_worker, initargs=(warm,))
+    _pool_size, _pool_pid = k, os.getpid()
+    return _pool
+
+
+def shutdown_pool() -> None:
+    """End the worker processes of this process's pool (joined; called at exit)."""
+    global _pool, _pool_size, _pool_warm
+    pool, _pool, _pool_size, _pool_warm = _pool, None, 0, False
+    if pool is not None and _pool_pid == os.getpid():
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+atexit.register(shutdown_pool)
+
+
+def _run_pool(tasks: list[_Task], k: int, collect: Callable[[int, _RunOutput], None]) -> None:
+    """Run ``tasks`` on the ``k`` workers; this process runs runs too until a
+    worker has returned one (the workers are then started)."""
+    global _pool, _pool_size, _pool_warm
+    pool = _get_pool(k, tasks[0][1])
+    warm = _pool_warm
+    pending: set[Future[tuple[int, _RunOutput]]] = set()
+    nxt = 0
+    try:
+        while nxt < len(tasks) or pending:
+            while nxt < len(tasks) and len(pending) < 2 * k:
+                pending.add(pool.submit(_task, tasks[nxt]))
+                nxt += 1
+            if not warm and nxt < len(tasks):
+                collect(*_task(tasks[nxt]))          # one run here while the workers start
+                nxt += 1
+                finished, pending = wait(pending, timeout=0, return_when=FIRST_COMPLETED)
+            else:
+                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for f in finished:
+                collect(*f.result())
+                warm = _pool_warm = True
+    except BaseException:
+        _pool, _pool_size, _pool_warm = None, 0, False
+        _end_pool(pool)
+        raise
+
+
+def _start_worker(config: TruthConfig) -> None:
+    """Worker initializer: Ctrl-C is the parent's to handle (it ends the
+    workers); then one short run loads the compiled kernels."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    simulate(config)
 
 
 def _end_pool(pool: ProcessPoolExecutor, timeout: float = 5.0) -> None:
