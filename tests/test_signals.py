@@ -139,7 +139,7 @@ def test_interrupted_monte_carlo_ends_its_workers(how, tmp_path):
             proc.wait()
     assert proc.returncode == (143 if how == "sigterm" else 130), err
     assert [p.pid for p in alive if _alive(p)] == []
-    assert "Traceback" not in err, err
+    assert "Traceback" not in err, "\n" + err
 
 
 def _zombie_children(pid):

@@ -317,6 +317,7 @@ def _end_pool(pool: ProcessPoolExecutor, timeout: float = 5.0) -> None:
     """Cancel the runs of ``pool`` that have not started and end its worker
     processes now (SIGTERM, then SIGKILL after ``timeout`` s), joining them."""
     procs = list((getattr(pool, "_processes", None) or {}).values())   # shutdown() forgets them
+    manager = getattr(pool, "_executor_manager_thread", None)
     pool.shutdown(wait=False, cancel_futures=True)
     for p in procs:
         if p.is_alive():
@@ -326,6 +327,10 @@ def _end_pool(pool: ProcessPoolExecutor, timeout: float = 5.0) -> None:
         if p.is_alive():
             p.kill()
             p.join(timeout)
+    # the pool's manager thread closes its wake-up pipe as it ends: joined here,
+    # it cannot race the interpreter's exit hook writing to that pipe (EBADF)
+    if manager is not None:
+        manager.join(timeout)
 
 
 def _run_dask(tasks: list[_Task], scheduler: object, collect: Callable[[int, _RunOutput], None]) -> str:
