@@ -184,7 +184,7 @@ def test_bad_requests(files):
     with pytest.raises(PropagationError, match="increasing"):
         propagate_scenario(sc, times=np.array([10.0, 5.0]))
     moving = replace(sc, vehicle=replace(sc.vehicle, speed=5.0))
-    with pytest.raises(PropagationError, match="periodic"):
+    with pytest.raises(PropagationError, match="does not apply"):      # not one whole cycle
         propagate_scenario(moving, times=np.array([0.0, 10.0]), method="fast")
     with pytest.raises(PropagationError, match="quad_nodes"):
         Propagator(ErrorModel(sc), quad_nodes=0)

@@ -116,7 +116,7 @@ dr``) the position terms cancel: ``y = -C_bn dv_psi + C_bn [v_n x] psi +
 ``[v_n x] M dr`` (the aided ``dv_phi_U`` is zero, :meth:`ErrorModel.psi_to_phi`).
 """
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TypeAlias, cast
 
@@ -193,6 +193,24 @@ def _dgravity(lat: FloatArray, h: float) -> tuple[FloatArray, FloatArray]:
     gL = (earth.gravity(lat + dl, h) - earth.gravity(lat - dl, h)) / (2 * dl)
     gh = (earth.gravity(lat, h + dh) - earth.gravity(lat, h - dh)) / (2 * dh)
     return gL, gh
+
+
+def common_period(periods: Sequence[float], max_multiple: int = 1000, rtol: float = 1e-9) -> float | None:
+    """Smallest integer multiple ``n * periods[0]`` (``n <= max_multiple``)
+    that is an integer multiple of every period to ``rtol`` relative, s;
+    None when there is none (incommensurate periods).
+
+    >>> common_period([600.0, 20.0, 8.0, 10.0])
+    600.0
+    >>> common_period([60.0, 25.0])
+    300.0
+    """
+    base = float(periods[0])
+    for n in range(1, max_multiple + 1):
+        T = n * base
+        if all(abs(T / p - round(T / p)) <= rtol * T / p for p in periods[1:]):
+            return T
+    return None
 
 
 class Trajectory:
@@ -384,6 +402,19 @@ class ErrorModel:
         one_mode = len({(p.horizontal, p.azimuth) for p in self.navigation.phases}) == 1
         self.periodic = self.static and closes and one_mode
         self.period = sc.period if sc.period is not None else STRAPDOWN_PERIOD
+        self.cycle: float | None = None
+        """For a moving vehicle whose error model repeats but for the slow
+        drift of its position (constant speed and course, one navigation
+        mode, closed schemes, sea-state periods commensurate with the scheme
+        period): the common period, s, of the scheme and every oscillation
+        (the cycle of :func:`rinscov.linear.propagate.run`'s moving fast
+        path); None otherwise."""
+        if not self.static and closes and one_mode:
+            v = self.vehicle
+            periods = [self.period] + [p for a, p in ((v.yaw_amplitude, v.yaw_period),
+                                                      (v.pitch_amplitude, v.pitch_period),
+                                                      (v.roll_amplitude, v.roll_period)) if a != 0.0]
+            self.cycle = common_period(periods)
         self._F_static = (self._F_nav_at(np.zeros(1))[0] if self.trajectory.static and one_mode else None)
 
     # ------------------------------------------------------------ geometry
@@ -833,15 +864,20 @@ class ErrorModel:
 
     def dtheta_matrix(self, t: float = 0.0) -> FloatArray:
         """``M`` with ``dtheta = M dr`` (3, 3), 1/m."""
-        lat, R_M, R_N = self._geom_at(t)
+        return self._dtheta_at(*self._geom_at(t))
+
+    @staticmethod
+    def _dtheta_at(lat: float, R_M: float, R_N: float) -> FloatArray:
         return np.array([[0.0, -1.0 / R_M, 0.0],
                          [1.0 / R_N, 0.0, 0.0],
                          [math.tan(lat) / R_N, 0.0, 0.0]])
 
     def psi_to_phi(self, t: float = 0.0) -> FloatArray:
         """(9, 9) map from psi-form nav states to phi-form nav states at t."""
-        lat, R_M, R_N = self._geom_at(t)
-        M = self.dtheta_matrix(t)
+        return self._psi_to_phi_at(*self._geom_at(t))
+
+    def _psi_to_phi_at(self, lat: float, R_M: float, R_N: float) -> FloatArray:
+        M = self._dtheta_at(lat, R_M, R_N)
         T = np.zeros((9, 9))
         T[PSI, PSI] = np.eye(3)
         T[PSI, DR] = M
@@ -856,14 +892,24 @@ class ErrorModel:
 
     def output_map(self, t: float = 0.0) -> FloatArray:
         """(9, N) map from the state to :data:`OUTPUTS` at time t."""
+        return self._output_map_at(*self._geom_at(t))
+
+    def output_maps(self, t: ArrayLike) -> FloatArray:
+        """:meth:`output_map` at times t (n,), (n, 9, N): the positions in one call."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        lat = self.trajectory.latlon(t)[0]
+        R_M, R_N = earth.radii(lat, self.trajectory.h)
+        return np.stack([self._output_map_at(float(a), float(b), float(c)) for a, b, c in zip(lat, R_M, R_N)]) \
+            if len(t) else np.zeros((0, 9, self.n))
+
+    def _output_map_at(self, lat: float, R_M: float, R_N: float) -> FloatArray:
         H = np.zeros((9, self.n))
         if self.formulation == "psi":
-            T = self.psi_to_phi(t)
+            T = self._psi_to_phi_at(lat, R_M, R_N)
             H[0:3, DR] = np.eye(3)
             H[3:6, :N_NAV] = T[DV]
             H[6:9, :N_NAV] = T[PSI]
         else:
-            lat, R_M, R_N = self._geom_at(t)
             H[0, 7] = R_N * math.cos(lat)
             H[1, 6] = R_M
             H[2, 8] = 1.0

@@ -33,6 +33,27 @@ built once by stepping through one cycle, the one-cycle transition and noise
 repeated squaring (``(Phi, Q) o (Phi, Q) = (Phi^2, Phi Q Phi^T + Q)``).
 Outputs inside a cycle (the ripple) come from the in-cycle transitions.
 
+Moving fast path
+----------------
+A vehicle at constant speed and course, with sea-state oscillation periods
+commensurate with the scheme period, has an error model that repeats with
+the common period ``T`` (:attr:`ErrorModel.cycle`) but for the slow drift of
+its position (latitude: Earth rate, transport rate, gravity), which changes
+every term smoothly from one cycle to the next.  So the transitions of cycle
+``k`` between the in-cycle offsets of the outputs, ``(A, N, D, Q)`` exactly
+as the step path builds them, are smooth functions of ``k``: they are
+computed step by step on a few cycles near the Chebyshev-Lobatto points of
+``[0, K - 1]`` (degree 8, nine cycles), interpolated in ``k`` for every
+other cycle (Lagrange), and applied cycle after cycle.  One more cycle, half
+way between the last two nodes that are not neighbours (near the end, where
+the interpolant is worst), is stepped and compared: the path is used only when every interpolated map there is
+within :data:`CYCLIC_TOL` (1e-12) of the stepped one (else degree 12, else
+the step path).  The part after the last whole cycle is stepped.  Cost:
+about ten cycles of stepping and one small product per output, instead of
+every step.  (On the joint ship over 72 h, 432 cycles, the interpolation
+error is ~4e-12 at degree 6 and ~1e-14 at degree 8, round-off of the
+stepped maps.)
+
 Measurement updates
 -------------------
 ``updates`` is a sequence of :class:`UpdateEvent`; at each event time the
@@ -50,7 +71,7 @@ import numba
 import numpy as np
 from numpy.polynomial.legendre import leggauss
 from numpy.typing import ArrayLike, NDArray
-from scipy.linalg import expm
+from scipy.linalg import expm, matrix_balance
 
 from ..atomic import write_atomic
 from ..checks import FloatArray
@@ -62,6 +83,7 @@ GRID_TOL = 1e-9          # s: grid points closer than this are merged
 BATCH = 2048             # sub-intervals per vectorised batch
 TINY_INPUT = {1: 1e-14, 2: 1e-10}   # rad/s, m/s^2: inputs this small have no kink worth splitting at
 METHODS = ("auto", "fast", "steps")
+KINK_TOL = 1e-9          # of a sub-interval: the zero crossings of sensor inputs (a kink dt off costs ~dt^2)
 CHUNK = 256              # output times per advance of the step path (bounds the saved block)
 Progress: TypeAlias = Callable[[float, float], object]
 """A progress callback, called as ``progress(done, total)``."""
@@ -185,6 +207,37 @@ def _det_steps(A: FloatArray, N: FloatArray, D: FloatArray, X: FloatArray, save:
             X_out[save[k]] = X
 
 
+@numba.njit(cache=True)
+def _compose_steps(A: FloatArray, N: FloatArray, D: FloatArray, A_acc: FloatArray, N_acc: FloatArray,
+                   D_acc: FloatArray) -> None:   # pragma: no cover
+    """``[[A_acc, N_acc], [0, D_acc]]`` <- the steps ``[[A_k, N_k], [0, D_k]]``
+    applied in turn, in place (the block form of :func:`_det_steps` on the
+    identity: a seventh of its work for 69 states)."""
+    K = A.shape[0]
+    nn = A.shape[1]
+    m = D.shape[1]
+    tA = np.empty((nn, nn))
+    tN = np.empty((nn, m))
+    for k in range(K):
+        a = A[k]
+        b = N[k]
+        for i in range(nn):
+            for j in range(nn):
+                s = 0.0
+                for l in range(nn):
+                    s += a[i, l] * A_acc[l, j]
+                tA[i, j] = s
+            for j in range(m):
+                s = b[i, j] * D_acc[j]
+                for l in range(nn):
+                    s += a[i, l] * N_acc[l, j]
+                tN[i, j] = s
+        A_acc[:, :] = tA
+        N_acc[:, :] = tN
+        for j in range(m):
+            D_acc[j] *= D[k, j]
+
+
 # ============================================================ block transitions
 @dataclass
 class Transition:
@@ -242,27 +295,47 @@ def compose(first: Transition, second: Transition) -> Transition:
 def expm_batch(M: ArrayLike) -> FloatArray:
     """``expm`` of a stack of matrices (..., n, n).
 
-    For ``max ||M||_inf <= 64`` (steps of a few seconds of inertial error
-    models, ``||F|| ~ g``): Taylor series of degree 12 after scaling to norm
-    <= 1/8 and at most nine squarings (Moler & Van Loan 2003, method 3), truncation error below 1e-17
-    relative; larger matrices go to :func:`scipy.linalg.expm`."""
+    The stack is first balanced by one diagonal similarity with power-of-two
+    entries (exact in floating point; LAPACK's ``gebal`` on the elementwise
+    largest magnitudes): an inertial error model mixes radians, m/s and m,
+    and balancing brings a one-second step from ``||F h|| ~ g`` down to the
+    Schuler scale ``~1e-3``, where no squaring is needed.  Then, for
+    ``||M||_inf <= 64``: a Taylor series after scaling to norm <= 1/8 where
+    needed and squaring back (Moler & Van Loan 2003, method 3), of the
+    lowest degree whose remainder bound ``x^(k+1) e^x / (k+1)!`` is below
+    ``2^-56 x^3`` (entries of up to third order in the step, such as
+    position from attitude through velocity, stay exact to round-off:
+    degree 7 for a one-second step, 12 at ``x = 1/8``); larger matrices go
+    to :func:`scipy.linalg.expm`."""
     M = np.asarray(M, dtype=float)
-    norm = float(np.max(np.sum(np.abs(M), axis=-1))) if M.size else 0.0
+    n = M.shape[-1]
+    if not M.size:
+        return np.zeros(M.shape)
+    ref = np.max(np.abs(M.reshape(-1, n, n)), axis=0)
+    scale = matrix_balance(ref, permute=False, separate=True)[1][0] if n > 1 else np.ones(1)
+    Mb = M * (1.0 / scale)[:, None] * scale[None, :]           # S^-1 M S, exact (powers of two)
+    norm = float(np.max(np.sum(np.abs(Mb), axis=-1)))
     if norm > 64.0:
         # long steps: repeated squaring would cost accuracy; scipy's Pade
         # (Al-Mohy & Higham 2009) is the better tool there
         return expm(M)
     sq = max(0, int(math.ceil(math.log2(norm / 0.125)))) if norm > 0.125 else 0
-    X = M / 2.0**sq
-    n = M.shape[-1]
+    X = Mb / 2.0**sq
+    x = norm / 2.0**sq
+    # the remainder relative to x^3: entries of third order in the step
+    # (position from attitude through velocity) keep full precision too
+    degree, bound = 3, x * math.exp(x) / 24.0
+    while bound > 2.0**-56 and degree < 16:
+        degree += 1
+        bound *= x / (degree + 1)
     E = np.broadcast_to(np.eye(n), M.shape).copy()
     term = E.copy()
-    for k in range(1, 13):
+    for k in range(1, degree + 1):
         term = np.matmul(term, X) / k
         E += term
     for _ in range(sq):
         E = np.matmul(E, E)
-    return E
+    return E * scale[:, None] * (1.0 / scale)[None, :]       # S E S^-1
 
 
 class _ExpCache:
@@ -283,6 +356,43 @@ class _ExpCache:
                 self.cache[x] = e
         out = np.stack([self.cache[x] for x in uniq])[inv]
         return out.reshape(u.shape + self.F.shape)
+
+
+def _illinois(value: Callable[[FloatArray, NDArray[np.intp]], FloatArray], a: FloatArray, b: FloatArray,
+              fa: FloatArray, fb: FloatArray) -> FloatArray:
+    """Roots of smooth functions bracketed by ``[a, b]`` (``fa``, ``fb`` of
+    opposite signs), all at once by the Illinois variant of regula falsi
+    (superlinear, and the bracket shrinks from both sides).  ``value(t,
+    rows)`` evaluates the functions ``rows`` at times ``t``.  Converged when
+    the bracket is below :data:`KINK_TOL` of its initial width (or a few
+    units of round-off of the times) or a value is below 1e-12 of the values
+    at the ends (the root to round-off); (n,) s."""
+    a, b, fa, fb = (np.array(v, dtype=float) for v in (a, b, fa, fb))
+    # KINK_TOL of the width (a kink misplaced by dt changes an integral by ~dt^2),
+    # or the resolution of the times themselves
+    tol = np.maximum(np.abs(b - a) * KINK_TOL, 8.0 * np.finfo(float).eps * np.maximum(np.abs(a), np.abs(b)))
+    ftol = 1e-12 * np.maximum(np.abs(fa), np.abs(fb))      # a value this small is the root to round-off
+    root = 0.5 * (a + b)
+    act = np.arange(len(a))
+    for _ in range(100):
+        if not len(act):
+            break
+        A, B, FA, FB = a[act], b[act], fa[act], fb[act]
+        c = B - FB * (B - A) / (FB - FA)
+        lo, hi = np.minimum(A, B), np.maximum(A, B)
+        c = np.where((c > lo) & (c < hi), c, 0.5 * (A + B))     # round-off guard: stay inside
+        fc = value(c, act)
+        opp = np.sign(fc) != np.sign(FB)                          # the root lies between B and c
+        a[act] = np.where(opp, B, A)
+        fa[act] = np.where(opp, FB, 0.5 * FA)                     # Illinois: halve the kept end's value
+        b[act], fb[act] = c, fc
+        hit = np.abs(fc) <= ftol[act]
+        done = (np.abs(b[act] - a[act]) <= tol[act]) | hit
+        root[act] = np.where(hit, c, 0.5 * (a[act] + b[act]))
+        act = act[~done]
+    else:   # pragma: no cover - regula falsi with the Illinois step converges in ~10 iterations
+        raise PropagationError("internal: the zero crossings of a sensor input did not converge")
+    return root
 
 
 class Propagator:
@@ -366,23 +476,21 @@ class Propagator:
                 for i, c in zip(*np.nonzero(flag)):
                     lo_l.append(ta[i])
                     hi_l.append(tb[i])
-                    sel.append((k, which, c, np.sign(xa[i, c])))
-        roots = []
+                    sel.append((k, which, c, np.sign(xa[i, c]), i))
+        roots: list[float] = []
         if sel:
-            # vectorised bisection: 2**-48 of a sub-interval is below 1e-14 s
-            lo, hi = np.array(lo_l), np.array(hi_l)
             kk = np.array([s[0] for s in sel])
             ww = np.array([s[1] for s in sel])
             cc = np.array([s[2] for s in sel])
-            sa = np.array([s[3] for s in sel])
-            for _ in range(48):
-                mid = 0.5 * (lo + hi)
-                kin = model.kinematics(mid)
-                val = np.where(ww == 1, kin[1][kk, np.arange(len(mid)), cc], kin[2][kk, np.arange(len(mid)), cc])
-                same = np.sign(val) == sa
-                lo = np.where(same, mid, lo)
-                hi = np.where(same, hi, mid)
-            roots = list(0.5 * (lo + hi))
+            idx_i = np.array([s[4] for s in sel])
+
+            def value(t: FloatArray, rows: NDArray[np.intp]) -> FloatArray:
+                kin = model.kinematics(t)
+                j = np.arange(len(t))
+                return np.where(ww[rows] == 1, kin[1][kk[rows], j, cc[rows]], kin[2][kk[rows], j, cc[rows]])
+            roots = list(_illinois(value, np.array(lo_l), np.array(hi_l),
+                                   np.where(ww == 1, kin_a[1][kk, idx_i, cc], kin_a[2][kk, idx_i, cc]),
+                                   np.where(ww == 1, kin_b[1][kk, idx_i, cc], kin_b[2][kk, idx_i, cc])))
         if not roots:
             return edges
         r = np.sort(np.array(roots))
@@ -605,11 +713,50 @@ class Propagator:
 
     def segment(self, t_a: float, t_b: float, must: ArrayLike = ()) -> Transition:
         """:class:`Transition` from ``t_a`` to ``t_b`` (step by step)."""
-        X = np.eye(self.n)
-        covs = [np.zeros((self.n, self.n)) for _ in self.groups]
-        self.advance(t_a, t_b, X, covs, must=must)
-        return Transition(X[:self.nn, :self.nn].copy(), X[:self.nn, self.nn:].copy(),
-                          np.diag(X[self.nn:, self.nn:]).copy(), covs)
+        return self.segments(np.array([t_a, t_b], dtype=float), must)[0]
+
+    def segments(self, bounds: ArrayLike, must: ArrayLike = ()) -> list[Transition]:
+        """:class:`Transition` over each ``[bounds[i], bounds[i + 1]]``
+        (increasing), step by step, in one pass over one grid."""
+        bounds = np.asarray(bounds, dtype=float)
+        edges, const = self.grid(bounds[0], bounds[-1], np.concatenate([bounds[1:-1], np.asarray(must, float)]))
+        j = np.clip(np.searchsorted(edges, bounds), 1, len(edges) - 1)
+        j = np.where(np.abs(edges[j - 1] - bounds) < np.abs(edges[j] - bounds), j - 1, j)
+        if np.any(np.abs(edges[j] - bounds) > 2 * GRID_TOL):
+            raise PropagationError("internal: a segment bound is not on the grid")
+        K = len(const)
+        nav_only = [all(s.kind == "nav" for s in g) for g in self.groups]
+        no_save, no_out = np.full(BATCH, -1, dtype=np.int64), np.zeros((1, self.n, self.n))
+        out: list[Transition] = []
+        piece = 0
+
+        def fresh() -> tuple[FloatArray, FloatArray, FloatArray, list[FloatArray]]:
+            return (np.eye(self.nn), np.zeros((self.nn, self.m)), np.ones(self.m),
+                    [np.zeros((self.n, self.n)) for _ in self.groups])
+        A_acc, N_acc, D_acc, covs = fresh()
+        for lo in range(0, K, BATCH):
+            hi = min(K, lo + BATCH)
+            tr = self.transitions(edges[lo:hi], edges[lo + 1:hi + 1], const[lo:hi])
+            a = lo
+            while a < hi:
+                b = min(hi, int(j[piece + 1]))               # the current piece ends at edge j[piece + 1]
+                sl = slice(a - lo, b - lo)
+                _compose_steps(tr["A"][sl], tr["N"][sl], tr["D"][sl], A_acc, N_acc, D_acc)
+                for g, P in enumerate(covs):
+                    Qnn, Qns, Qss = tr["Q"][g]
+                    sq = Qns is not None
+                    _cov_steps(tr["A"][sl], tr["N"][sl], tr["D"][sl], Qnn[sl],
+                               cast(FloatArray, Qns)[sl] if sq else np.zeros((1, 1, 1)),
+                               cast(FloatArray, Qss)[sl] if sq else np.zeros((1, 1)),
+                               sq, nav_only[g] and not np.any(P[self.nn:]), P, no_save[:b - a], no_out)
+                a = b
+                if b == int(j[piece + 1]):
+                    out.append(Transition(A_acc, N_acc, D_acc, covs))
+                    A_acc, N_acc, D_acc, covs = fresh()
+                    piece += 1
+                    if piece == len(bounds) - 1:
+                        break
+        return out
 
 
 # ============================================================ the two drivers
@@ -661,13 +808,15 @@ def run(model: ErrorModel, times: ArrayLike, X0: ArrayLike, covs0: Sequence[Arra
         raise PropagationError("times must be non-negative and strictly increasing")
     if method not in METHODS:
         raise PropagationError(f"method must be one of {METHODS}, got {method!r}")
-    if method == "fast" and not model.periodic:
-        raise PropagationError("the fast path needs a periodic model (static vehicle, closed schemes)")
+    if method == "fast" and not (model.periodic or model.cycle is not None):
+        raise PropagationError("the fast path needs a model that repeats: a static vehicle, or a moving one at "
+                               "constant speed and course with sea-state periods commensurate with the scheme "
+                               "period; closed schemes and one navigation mode")
     updates = sorted(updates, key=lambda e: e.time)
     for e in updates:
         if not e.time > 0:
             raise PropagationError(f"update times must be positive, got {e.time}")
-    use_fast = method == "fast" or (method == "auto" and model.periodic)
+    use_fast = method in ("fast", "auto") and (model.periodic or model.cycle is not None)
     prop = Propagator(model, step=step, quad_nodes=quad_nodes, groups=groups)
     if len(covs0) != len(prop.groups):
         raise PropagationError("one initial covariance per noise group is needed")
@@ -681,18 +830,29 @@ def run(model: ErrorModel, times: ArrayLike, X0: ArrayLike, covs0: Sequence[Arra
         Xs[i] = X
         for g, P in enumerate(covs):
             Ps[g][i] = P
-    driver = _run_fast if use_fast else _run_steps
-    driver(prop, times, X, covs, updates, progress, sink if sink is not None else stack)
+    out = sink if sink is not None else stack
+    if not use_fast:
+        _run_steps(prop, times, X, covs, updates, progress, out)
+    elif model.periodic:
+        _run_fast(prop, times, X, covs, updates, progress, out)
+    elif not _run_cyclic(prop, times, X, covs, updates, progress, out):
+        if method == "fast":
+            raise PropagationError("the moving fast path does not apply: too few cycles of "
+                                   f"{model.cycle:g} s in the run, or the cycle maps vary too fast to interpolate")
+        _run_steps(prop, times, X, covs, updates, progress, out)
+        use_fast = False
     return Xs, Ps, "fast" if use_fast else "steps"
 
 
 def _run_steps(prop: Propagator, times: FloatArray, X: FloatArray, covs: list[FloatArray],
-               updates: Sequence[UpdateEvent], progress: Progress | None, sink: Sink) -> None:
+               updates: Sequence[UpdateEvent], progress: Progress | None, sink: Sink, t_start: float = 0.0) -> None:
+    """Step by step from ``t_start`` (``X``, ``covs`` there; outputs and
+    updates at or before it are the caller's)."""
     cps = _checkpoints(times, updates)
     ev = {float(e.time): e for e in updates}
     out_index = {float(t): i for i, t in enumerate(times)}
-    t_now = 0.0
-    if 0.0 in out_index:
+    t_now = t_start
+    if t_start == 0.0 and 0.0 in out_index:
         sink(out_index[0.0], X, covs)
     # stretches between update events, advanced CHUNK output times at a time
     # (outputs are grid points, so the grid is the same as in one advance)
@@ -791,6 +951,132 @@ def _run_fast(prop: Propagator, times: FloatArray, X: FloatArray, covs: list[Flo
             sink(out_index[float(t)], X, covs)
         if progress is not None:
             progress(0.5 + 0.5 * (c + 1) / len(cps), 1.0)
+
+
+CYCLIC_DEGREES = (8, 12)
+"""Polynomial degrees (in the cycle index) tried by the moving fast path."""
+CYCLIC_TOL = 1e-12
+"""Largest relative error of an interpolated cycle map (checked on a cycle
+that is not a node) the moving fast path accepts."""
+
+
+def _lobatto_cycles(K: int, degree: int) -> NDArray[np.int64]:
+    """``degree + 1`` distinct cycle indices in ``[0, K - 1]`` near the
+    Chebyshev-Lobatto points (both ends included)."""
+    x = 0.5 * (K - 1) * (1.0 - np.cos(np.pi * np.arange(degree + 1) / degree))
+    return np.unique(np.round(x).astype(np.int64))
+
+
+def _lagrange(nodes: NDArray[np.int64], k: float) -> FloatArray:
+    """Weights of the Lagrange interpolant through ``nodes`` at ``k``."""
+    x = nodes.astype(float)
+    w = np.ones(len(x))
+    for i in range(len(x)):
+        for j in range(len(x)):
+            if j != i:
+                w[i] *= (k - x[j]) / (x[i] - x[j])
+    return w
+
+
+def _run_cyclic(prop: Propagator, times: FloatArray, X: FloatArray, covs: list[FloatArray],
+                updates: Sequence[UpdateEvent], progress: Progress | None, sink: Sink) -> bool:
+    """The moving fast path (see the module docstring); False, with nothing
+    propagated, where it does not apply."""
+    model = prop.model
+    T = cast(float, model.cycle)
+    cps = _checkpoints(times, updates)
+    ev = {float(e.time): e for e in updates}
+    out_index = {float(t): i for i, t in enumerate(times)}
+    tol = GRID_TOL
+    K = int(math.floor(cps[-1] / T + tol / T))            # whole cycles before the last checkpoint
+    n_cyc = np.floor(cps / T + tol / T).astype(np.int64)
+    tau = cps - n_cyc * T
+    tau = np.where(np.abs(tau) <= tol, 0.0, tau)
+    ends = (tau == 0.0) & (n_cyc > 0)                      # n T closes cycle n - 1
+    n_cyc = np.where(ends, n_cyc - 1, n_cyc)
+    tau = np.where(ends, T, tau)
+    head = (n_cyc < K) & (cps > 0.0)                       # the rest is the tail, stepped
+    offsets = np.unique(np.concatenate([[0.0, T], tau[head]]))
+    offsets = offsets[np.concatenate([[True], np.diff(offsets) > tol])]
+    offsets[-1] = T
+    J = len(offsets) - 1
+
+    def cycle_maps(k: int) -> list[Transition]:
+        return prop.segments(k * T + offsets)
+
+    nn, m, N = prop.nn, prop.m, prop.n
+    cuts = np.cumsum([0, nn * nn, nn * m] + [N * N] * len(covs))
+
+    def stacked(maps: Sequence[list[Transition]]) -> list[tuple[FloatArray, FloatArray]]:
+        """Per segment: the nodes' maps as rows (A, N, Q of each group flat), and D."""
+        return [(np.stack([np.concatenate([mp[j].A.ravel(), mp[j].N.ravel()] + [q.ravel() for q in mp[j].Q])
+                           for mp in maps]), maps[0][j].D) for j in range(J)]
+
+    def interp(st: tuple[FloatArray, FloatArray], w: FloatArray) -> Transition:
+        v = w @ st[0]
+        return Transition(v[:cuts[1]].reshape(nn, nn), v[cuts[1]:cuts[2]].reshape(nn, m), st[1],
+                          [v[cuts[2 + g]:cuts[3 + g]].reshape(N, N) for g in range(len(covs))])
+
+    def rel(a: FloatArray, b: FloatArray) -> float:
+        scale = float(np.max(np.abs(b)))
+        return float(np.max(np.abs(a - b))) / scale if scale > 0 else float(np.max(np.abs(a)))
+
+    cache: dict[int, list[Transition]] = {}
+    nodes = np.zeros(0, dtype=np.int64)
+    table: list[tuple[FloatArray, FloatArray]] = []
+    accepted = None
+    for degree in CYCLIC_DEGREES:
+        if 2 * K < 3 * (degree + 2):         # less than 1.5x gain over stepping every cycle
+            break
+        nodes = _lobatto_cycles(K, degree)
+        gaps = [i for i in range(len(nodes) - 1, 0, -1) if nodes[i] - nodes[i - 1] >= 2]
+        if not gaps:
+            break
+        check = int((nodes[gaps[0] - 1] + nodes[gaps[0]]) // 2)     # not a node, near the end
+        need = [int(k) for k in nodes if int(k) not in cache] + ([check] if check not in cache else [])
+        for c, k in enumerate(need):
+            cache[k] = cycle_maps(k)
+            if progress is not None:
+                progress(0.5 * (c + 1) / len(need), 1.0)
+        table = stacked([cache[int(k)] for k in nodes])
+        w = _lagrange(nodes, check)
+        err = max(max(rel(m.A, e.A), rel(m.N, e.N), *(rel(q, qe) for q, qe in zip(m.Q, e.Q)))
+                  for m, e in zip((interp(st, w) for st in table), cache[check]))
+        if err <= CYCLIC_TOL:
+            accepted = (degree, err)
+            break
+    if accepted is None:
+        return False
+
+    def apply(tr: Transition, X: FloatArray, covs: list[FloatArray]) -> tuple[FloatArray, list[FloatArray]]:
+        X = _apply_det(tr.A, tr.N, tr.D, X) if X.shape[1] else X
+        covs = [_apply_cov(tr.A, tr.N, tr.D, P) + q for P, q in zip(covs, tr.Q)]
+        return X, covs
+
+    j_of = np.searchsorted(offsets, tau - tol)             # checkpoint c is the end of segment j_of - 1
+    if 0.0 in out_index:
+        sink(out_index[0.0], X, covs)
+    pending = [(int(n), int(j), float(t)) for t, n, j, hd in zip(cps, n_cyc, j_of, head) if hd]
+    p_i = 0
+    for k in range(K):
+        maps = cache.get(k)
+        if maps is None:
+            w = _lagrange(nodes, k)
+            maps = [interp(st, w) for st in table]
+        for j in range(J):
+            X, covs = apply(maps[j], X, covs)
+            while p_i < len(pending) and pending[p_i][0] == k and pending[p_i][1] == j + 1:
+                t = pending[p_i][2]
+                if t in ev:
+                    X, covs = _apply_event(ev[t], t, X, covs)
+                if t in out_index:
+                    sink(out_index[t], X, covs)
+                p_i += 1
+        if progress is not None:
+            progress(0.5 + 0.5 * (k + 1) / K, 1.0)
+    if cps[-1] > K * T + tol:
+        _run_steps(prop, times, X, covs, updates, None, sink, t_start=K * T)
+    return True
 
 
 # ============================================================== results
@@ -954,9 +1240,17 @@ def propagate_scenario(scenario: Scenario, times: ArrayLike | None = None, covar
     P_kept = np.zeros((len(kept_t), N, N)) if covariance and len(kept_t) else None
     slot = {int(i): k for k, i in enumerate(kept_i)}
     H_static = model.output_map(0.0) if model.trajectory.static else None
+    block: dict[str, Any] = {"lo": 0, "H": np.zeros((0, 9, N))}
+
+    def H_at(i: int) -> FloatArray:
+        if H_static is not None:
+            return H_static
+        if not 0 <= i - block["lo"] < len(block["H"]):     # the maps of the next outputs, at once
+            block["lo"], block["H"] = i, model.output_maps(times[i:i + 512])
+        return cast(FloatArray, block["H"][i - block["lo"]])
 
     def outputs(i: int, X: FloatArray, covs: list[FloatArray]) -> None:
-        H = H_static if H_static is not None else model.output_map(float(times[i]))
+        H = H_at(i)
         x[i] = X[:len(x_states), 0]
         y[i] = H @ X[:, 0]
         if covariance:

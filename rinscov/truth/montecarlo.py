@@ -51,7 +51,6 @@ from typing import TypeAlias, cast
 import numpy as np
 
 from ..checks import FloatArray
-from ..worksize import truth_work
 from .config import TruthConfig, TruthConfigError
 from .inject import draw_errors, draw_lever_offsets, draw_log, parameter_vector
 from .results import MonteCarloResult, run_metadata
@@ -160,8 +159,8 @@ def run_seconds(config: TruthConfig) -> float:
     """Estimated CPU time of one run of ``config``: its IMU samples (duration x
     sample rate x IMUs) at :data:`SAMPLES_PER_SECOND`, plus
     :data:`RUN_OVERHEAD_SECONDS`."""
-    samples = truth_work(config.duration, config.sample_rate, config.output_interval).samples
-    return samples * len(config.imus) / SAMPLES_PER_SECOND + RUN_OVERHEAD_SECONDS
+    samples = config.duration * config.sample_rate * len(config.imus)
+    return samples / SAMPLES_PER_SECOND + RUN_OVERHEAD_SECONDS
 
 
 def _cpus() -> int:
