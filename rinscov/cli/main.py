@@ -150,9 +150,20 @@ def _unused_notes(sc: "Scenario", path: str, command: str) -> None:
         print(f"note: {path}: {n}", file=sys.stderr)
 
 
+def _stderr_is_terminal() -> bool:
+    """Whether stderr is a terminal (a redirected stderr is a file or a pipe)."""
+    try:
+        return sys.stderr.isatty()
+    except (AttributeError, ValueError):        # replaced by an object without isatty, or closed
+        return False
+
+
 def _progress(desc: str, disable: bool = False) -> Callable[[float, float], None] | None:
-    """A tqdm-backed ``progress(done, total)`` callback, or None."""
-    if disable:
+    """A tqdm-backed ``progress(done, total)`` callback on stderr, or None
+    with ``disable`` (``--quiet``) and when stderr is not a terminal: a bar's
+    updates are carriage-return redraws, which a redirected stderr (a log
+    file, a pipe) would collect by the hundred."""
+    if disable or not _stderr_is_terminal():
         return None
     from tqdm import tqdm
     bar: dict[str, Any] = {"bar": None}

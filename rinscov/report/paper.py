@@ -36,7 +36,7 @@ import platform
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
-from typing import TYPE_CHECKING, Any, cast
+from typing import TYPE_CHECKING, Any, TextIO, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -67,11 +67,12 @@ LABELS = {k: label for k, (_, label, _) in builtin.PAPER_SCENARIOS.items()}
 
 
 class _Stages:
-    """Progress over the report's stages (tqdm on stderr)."""
+    """Progress over the report's stages (tqdm on stderr, only when stderr
+    is a terminal: a redirected stderr gets no bar redraws)."""
 
     def __init__(self, names: Sequence[str], enabled: bool) -> None:
         self.bar = None
-        if enabled:
+        if enabled and _is_terminal(sys.stderr):
             from tqdm import tqdm
             self.bar = tqdm(total=len(names), desc="report", unit="stage", file=sys.stderr, leave=False)
 
@@ -83,6 +84,16 @@ class _Stages:
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
+
+
+def _is_terminal(stream: TextIO | None) -> bool:
+    """Whether ``stream`` is a terminal (False for files, pipes, closed or replaced streams)."""
+    if stream is None:
+        return False
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError):
+        return False
 
 
 def _scenario_path(key: str) -> str:
