@@ -19,7 +19,7 @@ PARAMETER_MODULES = [
         "linear.errormodel", "linear.propagate", "linear.budget", "scenario",
         "design.solver", "design.dwells", "design.fusion", "design.position", "linear.modes",
         "linear.outputfusion", "linear.kalman", "linear.loops", "simulation", "io.units", "io.modelfiles",
-        "io.scenariofiles", "io.tables", "io.builtin", "gate", "symbolic", "checks", "errors",
+        "io.scenariofiles", "io.tables", "io.builtin", "gate", "symbolic", "checks", "errors", "display",
     )
 ]
 
