@@ -151,7 +151,7 @@ def to_text(rep: GateReport) -> str:
     rep : GateReport
         Result of :func:`check_files`.
     """
-    cols = ["subject", "mode", "claim", "residual", "tolerance", "result"]
+    cols = ["scheme or schedule", "mode", "claim: term cancelled", "residual [-]", "tolerance [-]", "result"]
     rows = [[r.subject, r.mode, r.claim, f"{r.residual:.3e}", f"{r.tolerance:.1e}",
              "ok" if r.passed else "FAIL"] for r in rep.rows]
     out = [_fmt_table(cols, rows)] if rows else []
@@ -160,7 +160,8 @@ def to_text(rep: GateReport) -> str:
         out.append(f"error: {msg}")
     out.append(f"{len(rep.rows) - n_fail} passed, {n_fail} failed"
                + (f", {len(rep.errors)} file error(s)" if rep.errors else "")
-               + f" (latitude {rep.lat / DEG:g} deg; residual = |uncancelled integral| / integral of |input|)")
+               + f" (latitude {rep.lat / DEG:g} deg; residual = |uncancelled integral| / integral of |input|, "
+               "dimensionless, printed as computed)")
     return "\n".join(out)
 
 
@@ -211,6 +212,52 @@ def to_junit(rep: GateReport) -> str:
 # ------------------------------------------------------------- integrals
 def _vec(v: Iterable[float]) -> str:
     return "[" + ", ".join(f"{x: .4e}" for x in v) + "]"
+
+
+_INTEGRAL_GROUPS = {
+    "bias": ("bias terms: the bias's cycle integral, s (rad per rad/s of gyro bias, m/s per m/s^2 of "
+             "accelerometer bias)", "[s]", "unmodulated fraction, up (z integral / period) [-]", None,
+             "[rad (gyro) or m/s (accel)]"),
+    "gyro": ("gyro scale factor, asymmetry and misalignment terms: rad per unit error", "[rad]",
+             "up drift (z integral / period) [rad/s]", "up drift [deg/h]", "[rad]"),
+    "accel": ("accelerometer scale factor, asymmetry and misalignment terms: m/s per unit error", "[m/s]",
+              "up drift (z integral / period) [m/s^2]", None, "[m/s]"),
+}
+INTEGRAL_MODES_LINE = (
+    "mode: rest = Earth rate and gravity plus the mount's rotation, as sensed at rest (eq. 8); earth = Earth "
+    "rate and gravity only (eq. 14); coupling = the mount's rotation rate only (eq. 15; none for "
+    "accelerometers); rows: sensor_kind_axis, mis_ij = input j into sensor i")
+"""The line under the table of ``rinscov integrals`` that explains its modes and rows."""
+
+
+def _integral_block(group: str, rows: Sequence[tuple[str, str, FloatArray, float, float | None,
+                                                      FloatArray | None]], with_imu: bool) -> list[str]:
+    """The lines of one unit group of the integrals table: headers in words
+    with units, round-off printed as 0 (scale per column: the group's
+    largest magnitude, :mod:`rinscov.display`)."""
+    from .display import round_off, text_table
+    title, unit, up_head, dh_head, imu_unit = _INTEGRAL_GROUPS[group]
+    s_int = max(float(np.max(np.abs(r[2]))) for r in rows)
+    ints = [round_off(r[2], s_int) for r in rows]
+    ratio = [r[3] / float(r[2][2]) if r[2][2] != 0.0 else 0.0 for r in rows]        # 1 / period
+    ups = [float(I[2]) * q for I, q in zip(ints, ratio)]              # from the printed z integral
+    headers = ["error term", "mode", f"cycle integral [x, y, z] {unit}", up_head]
+    if dh_head is not None:
+        headers.append(dh_head)
+    if with_imu:
+        headers.append(f"with the IMU's value [x, y, z] {imu_unit}")
+        s_imu = {sensor: max((float(np.max(np.abs(cast(FloatArray, r[5])))) for r in rows
+                              if r[0].startswith(sensor)), default=0.0) for sensor in modulation.SENSORS}
+    cells = []
+    for i, (term, m, _, _, up_dh, E) in enumerate(rows):
+        row = [term, m, _vec(ints[i]), f"{ups[i] + 0.0:.4e}"]
+        if dh_head is not None:
+            dh = 0.0 if up_dh is None or ups[i] == 0.0 else up_dh
+            row.append(f"{dh + 0.0:.4e}")
+        if with_imu:
+            row.append(_vec(round_off(cast(FloatArray, E), s_imu[term.split("_")[0]])))
+        cells.append(row)
+    return [title] + text_table(headers, cells, left=2, width=20)
 
 
 def integrals_report(path: str, lat_deg: float = 45.0, symbolic: bool = False, as_json: bool = False,
@@ -283,11 +330,10 @@ def integrals_report(path: str, lat_deg: float = 45.0, symbolic: bool = False, a
     records, text = [], []
     for name, scheme, sel, k in subjects:
         T = scheme.period
-        text.append(f"{name}: period {T:.6g} s, latitude {lat_deg:g} deg, b frame, per unit error")
-        cols = ["term", "mode", "integral [x, y, z]", "up drift", "up drift (deg/h)"]
-        if imu is not None:
-            cols += ["with IMU value [x, y, z]"]
-        rows = []
+        text.append(f"{name}: period {T:.6g} s, latitude {lat_deg:g} deg, integrals over one cycle in the "
+                    "b frame, per unit error")
+        groups: dict[str, list[tuple[str, str, FloatArray, float, float | None, FloatArray | None]]] = {
+            g: [] for g in _INTEGRAL_GROUPS}
         for m in modes:
             if sel is None:
                 ints = modulation.term_integrals(scheme, lat=lat, mode=m)
@@ -299,18 +345,21 @@ def integrals_report(path: str, lat_deg: float = 45.0, symbolic: bool = False, a
                     continue
                 up = float(I[2]) / T
                 up_dh = None if info.sensor == "accel" else (up if info.kind == "bias" else up / DEG_PER_H)
-                row = [term, m, _vec(I), f"{up:.4e}", "" if up_dh is None else f"{up_dh:.4e}"]
                 rec = {"subject": name, "term": term, "mode": m, "integral": [float(x) for x in I],
                        "drift_up": up, "drift_up_deg_h": up_dh}
+                E = None
                 if imu is not None:
                     E = np.asarray(I) * modulation.imu_value(imu, term)
-                    row.append(_vec(E))
                     rec["with_imu_value"] = [float(x) for x in E]
-                rows.append(row)
                 records.append(rec)
-        text.append(_fmt_table(cols, rows))
-        text.append("units: bias integrals in s (rad per rad/s, m/s per m/s^2); other gyro terms rad, "
-                    "accel terms m/s, per unit error; 'up drift' = integral_z / period")
+                group = "bias" if info.kind == "bias" else info.sensor
+                groups[group].append((term, m, np.asarray(I, dtype=float), up, up_dh, E))
+        for g, rows in groups.items():
+            if rows:
+                text.append("")
+                text += _integral_block(g, rows, imu is not None)
+        text.append("")
+        text.append(INTEGRAL_MODES_LINE)
     if as_json:
         return json.dumps({"file": path, "latitude_deg": lat_deg, "rows": records}, indent=1)
     return "\n".join(text)

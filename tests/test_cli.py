@@ -103,8 +103,8 @@ def test_loops_defaults_print_every_mode_with_units(capsys):
     assert main(["loops"]) == 0
     out = capsys.readouterr().out
     assert "latitude 30.5 deg" in out
-    for head in ("pole (rad/s)", "damping ratio", "natural period (min)", "time constant (min)",
-                 "tilt (arcsec)", "velocity (m/s)", "position (m)", "position rate (m/h)"):
+    for head in ("pole [rad/s]", "damping ratio [-]", "natural period [min]", "time constant [min]",
+                 "tilt [arcsec]", "velocity [m/s]", "position [m]", "position rate [m/h]"):
         assert head in out
     poles = out.split("\n\n")[1]
     rows = {ln.split()[0]: ln for ln in poles.splitlines() if ln.split()[:1] in (["undamped"], ["internal"],

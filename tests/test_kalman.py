@@ -387,7 +387,7 @@ def test_results_render(files):
     rows = r.summary([H1, 4 * H1])
     assert rows[1]["aided_m"] < rows[1]["unaided_m"] and rows[1]["filter_m"] < rows[1]["aided_m"]
     txt, md, csv = r.to_text([H1, 4 * H1]), r.to_markdown([H1, 4 * H1]), r.to_csv()
-    assert "filter [m]" in txt and "ignores gm, asym, gyro_mis" in txt
+    assert "believes [m]" in txt and "ignores gm, asym, gyro_mis" in txt
     assert md.count("\n|") == 4 and "filter believes" in md
     lines = csv.splitlines()
     assert lines[0].startswith("time_s,pos_E_sigma_m") and "pos_H_sigma_filter_m" in lines[0]

@@ -123,7 +123,7 @@ def test_joint_schedule_vertical_fraction_is_eq_21():
 
 def test_modes_report_text():
     txt = modes_report(model("schemes", "joint_six_position.toml"), lat_deg=45.0)
-    for word in ("Schuler", "Foucault", "Earth rate", "84.38", "23.934", "IMU2 m/(deg/h)"):
+    for word in ("Schuler", "Foucault", "Earth rate", "84.38", "23.934", "IMU2 position", "[m per deg/h]"):
         assert word in txt
     with pytest.raises(ValueError, match="latitude"):
         modes_report(None, lat_deg=90.0)

@@ -26,6 +26,7 @@ from dataclasses import fields, replace
 from typing import Any, cast
 
 from .. import design
+from ..display import round_value, text_table
 from ..imu import ImuErrors
 from ..scenario import Scenario
 from ..schemes import JointSchedule, Scheme, SchemeError, Stop
@@ -64,8 +65,8 @@ def run_dwell(args: argparse.Namespace) -> int:
         derived = {s.symbol: s.duration for s in loaded.segments
                    if isinstance(s, Stop) and s.symbol in sym.symbols}
         for k, v in derived.items():
-            print(f"  the file's derivation: {k} = {v:.9g} s (design - derivation = "
-                  f"{res.dwells[k] - v:.3g} s)")
+            diff = round_value(res.dwells[k] - v, v)        # the dwell's own size is the scale of the difference
+            print(f"  the file's derivation: {k} = {v:.9g} s (design - derivation = {diff:.3g} s)")
     return 0
 
 
@@ -119,10 +120,14 @@ def run_fusion(args: argparse.Namespace) -> int:
     scenario = cast(Scenario, scenario)         # the IMUs come from a scenario file
     at = max(scenario.budget_times)
     kw = _scenario_kw(scenario)
-    print(f"  horizontal position error at {at / 3600:g} h (linear model, stated values; 1-sigma):")
+    print(f"  horizontal position error at {at / 3600:g} h (linear model: deterministic with the stated values, "
+          "1-sigma with them as 1-sigma):")
+    rows = []
     for name, pol in [(res.policy.name, res.policy)] + [(p, p) for p in res.comparison]:
         det, sig = design.position_error(schedule, imus, pol, at, scenario.latitude, kw)
-        print(f"    {name:<24s} {det:10.1f} m  {sig:10.1f} m")
+        rows.append([name, f"{det:.1f}", f"{sig:.1f}"])
+    print("\n".join(text_table(["policy", "deterministic horizontal position error [m]", "horizontal 1-sigma [m]"],
+                               rows, indent="    ", width=16)))
     return 0
 
 

@@ -101,9 +101,11 @@ def _pole_text(value: complex) -> str:
     return f"{value.real:.4e} +- {abs(value.imag):.4e}i"
 
 
-def _num(v: float, fmt: str) -> str:
-    v = 0.0 if v == 0.0 else v
-    return format(v, fmt)
+def _num(v: float, fmt: str, unit: str) -> str:
+    """``v`` (in ``unit``) formatted, round-off below the unit's floor
+    printed as 0 (:func:`rinscov.display.unit_floor`)."""
+    from ..display import round_value, unit_floor
+    return format(round_value(v, 0.0, unit_floor(unit)), fmt)
 
 
 def loops_report(s: LoopSetup) -> str:
@@ -127,23 +129,23 @@ def loops_report(s: LoopSetup) -> str:
                    f"{2 * math.pi / p['natural_frequency'] / 60.0:.2f} min -> k1 = {p['k1']:.5e} 1/s, "
                    f"k2 = {p['k2']:.5g}")
     out.append("")
-    out.append(f"  {'mode':<9s} {'pole (rad/s)':>26s} {'damping ratio':>14s} {'natural period (min)':>21s} "
-               f"{'oscillation period (min)':>25s} {'time constant (min)':>20s}")
+    out.append(f"  {'mode':<9s} {'pole [rad/s]':>26s} {'damping ratio [-]':>18s} {'natural period [min]':>21s} "
+               f"{'oscillation period [min]':>25s} {'time constant [min]':>20s}")
     for m in s.modes:
         first = True
         for q in poles(m, s.navigation, s.omega_s, s.g):
             if q.value.imag < 0:
                 continue
             nat = "-" if q.real else _minutes(q.period)
-            out.append(f"  {m if first else '':<9s} {_pole_text(q.value):>26s} {q.damping:14.4f} {nat:>21s} "
+            out.append(f"  {m if first else '':<9s} {_pole_text(q.value):>26s} {q.damping:18.4f} {nat:>21s} "
                        f"{_minutes(q.oscillation_period):>25s} {_minutes(q.time_constant):>20s}")
             first = False
     out.append("  pole p = -zeta w_n +- i w_n sqrt(1 - zeta^2); natural period 2 pi / w_n, oscillation period "
                "2 pi / |Im p|, time constant 1 / |Re p|")
     out.append("")
     out.append("steady state after a step of each error (undamped: the mean of the Schuler oscillation)")
-    out.append(f"  {'mode':<9s} {'step':<22s} {'tilt (arcsec)':>14s} {'velocity (m/s)':>15s} "
-               f"{'position (m)':>13s} {'position rate (m/h)':>20s}")
+    out.append(f"  {'mode':<9s} {'step':<22s} {'tilt [arcsec]':>14s} {'velocity [m/s]':>15s} "
+               f"{'position [m]':>13s} {'position rate [m/h]':>20s}")
     for m in s.modes:
         st = steady_state(m, s.navigation, s.omega_s, s.g)
         for k, i in enumerate(("accel_bias", "gyro_drift", "reference")):
@@ -155,10 +157,10 @@ def loops_report(s: LoopSetup) -> str:
             tilt = st[i]["tilt"].value * u / earth.ARCSEC
             vel = st[i]["velocity"].value * u
             pos = st[i]["position"]
-            pos_txt = _num(pos.value * u, "13.4g") if pos.kind == "constant" else f"{'grows':>13s}"
+            pos_txt = _num(pos.value * u, "13.4g", "m") if pos.kind == "constant" else f"{'grows':>13s}"
             rate = pos.value * u * 3600.0 if pos.kind == "ramp" else 0.0
-            out.append(f"  {name:<9s} {STEP_LABELS[i]:<22s} {_num(tilt, '14.4g')} {_num(vel, '15.4g')} "
-                       f"{pos_txt} {_num(rate, '20.4g')}")
+            out.append(f"  {name:<9s} {STEP_LABELS[i]:<22s} {_num(tilt, '14.4g', 'arcsec')} "
+                       f"{_num(vel, '15.4g', 'm/s')} {pos_txt} {_num(rate, '20.4g', 'm/h')}")
     out.append(f"  tilt: level error phi (rad -> arcsec); velocity, position: computed minus true; "
                f"1 ug = {ACCEL_STEP:.4e} m/s^2, 0.01 deg/h = {DRIFT_STEP:.4e} rad/s; "
                "a growing position error is given by its rate")

@@ -11,12 +11,13 @@ import sys
 import threading
 from collections.abc import Callable, Sequence
 from types import FrameType
-from typing import TYPE_CHECKING, Any, Literal, NoReturn, overload
+from typing import TYPE_CHECKING, Any, Literal, NoReturn, cast, overload
 
 from .. import __version__
 from ..errors import RinscovError
 
 if TYPE_CHECKING:
+    from ..checks import FloatArray
     from ..linear.propagate import PropagationResult
     from ..scenario import Scenario
     from ..truth.results import MonteCarloResult, TruthResult
@@ -244,26 +245,49 @@ def cmd_propagate(args: argparse.Namespace) -> int:
         write_atomic(args.csv, res.to_csv())
     if args.json:
         write_atomic(args.json, res.to_json())
-    print(_propagation_summary(res))
+    print(_propagation_summary(res, requested=times is not None))
     return EXIT_OK
 
 
-def _propagation_summary(res: "PropagationResult") -> str:
-    """A few rows of a PropagationResult: position, velocity, attitude."""
+def _column(values: Any, fmt: str, unit: str) -> list[str]:
+    """One printed column: ``values`` (in ``unit``) with round-off as 0
+    (:func:`rinscov.display.round_off`, scale the column's largest value),
+    each formatted with ``fmt``."""
+    from ..display import round_off, unit_floor
+    return [format(v, fmt) for v in round_off(values, floor=unit_floor(unit))]
+
+
+def _propagation_summary(res: "PropagationResult", requested: bool = False) -> str:
+    """The printed table of ``rinscov propagate``: position, velocity and
+    heading errors at every requested time (``requested``), or else at 1 h,
+    24 h and the end of the output grid."""
     import numpy as np
 
+    from ..display import text_table
     from ..earth import ARCSEC, NMI
     t = res.time
-    picks = sorted({int(np.argmin(np.abs(t - x))) for x in (3600.0, 86400.0, t[-1])})
-    lines = [f"{res.scenario}: {res.method} propagation, {res.formulation} model, {len(t)} output times",
-             f"{'time (h)':>9s} {'E (m)':>10s} {'N (m)':>10s} {'H (n mile)':>11s} {'H 1-sigma':>10s} "
-             f"{'vE (m/s)':>9s} {'vN (m/s)':>9s} {'heading (arcsec)':>17s}"]
+    if requested:
+        picks = list(range(len(t)))
+    else:
+        picks = sorted({int(np.argmin(np.abs(t - x))) for x in (3600.0, 86400.0, t[-1])})
     sig = res.horizontal_sigma
-    for i in picks:
-        s = "" if sig is None else f"{sig[i] / NMI:10.3f}"
-        lines.append(f"{t[i] / 3600:9.2f} {res.y[i, 0]:10.1f} {res.y[i, 1]:10.1f} {res.horizontal[i] / NMI:11.3f} "
-                     f"{s:>10s} {res.y[i, 3]:9.4f} {res.y[i, 4]:9.4f} {res.y[i, 8] / ARCSEC:17.3f}")
-    lines.append("deterministic errors with the stated values; 1-sigma with the values as sigmas (n mile)")
+    cols = [("time [h]", t[picks] / 3600.0, ".2f", "h"),
+            ("east position error [m]", res.y[picks, 0], ".1f", "m"),
+            ("north position error [m]", res.y[picks, 1], ".1f", "m"),
+            ("horizontal position error [n mile]", res.horizontal[picks] / NMI, ".3f", "n mile")]
+    if sig is not None:
+        cols.append(("horizontal 1-sigma [n mile]", sig[picks] / NMI, ".3f", "n mile"))
+    cols += [("east velocity error [m/s]", res.y[picks, 3], ".4f", "m/s"),
+             ("north velocity error [m/s]", res.y[picks, 4], ".4f", "m/s"),
+             ("heading error [arcsec]", res.y[picks, 8] / ARCSEC, ".3f", "arcsec")]
+    cells = [_column(v, fmt, unit) for _, v, fmt, unit in cols]
+    rows = [[c[k] for c in cells] for k in range(len(picks))]
+    shown = f"{len(t)} requested output times" if requested else (
+        f"{len(t)} output times, shown at 1 h, 24 h and the end (--times for others, --csv for all)")
+    lines = [f"{res.scenario}: {res.method} propagation, {res.formulation} model, {shown}"]
+    lines += text_table([c[0] for c in cols], rows, left=0, width=12)
+    lines.append("errors: deterministic, with the stated error values; horizontal 1-sigma (DRMS): with the "
+                 "stated values as 1-sigma")
     return "\n".join(lines)
 
 
@@ -338,8 +362,6 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     Carlo set of them, with a short summary and optional NetCDF/MAT output;
     ``args`` are the parsed arguments; returns the exit status.
     """
-    import math
-
     import numpy as np
 
     from .. import worksize
@@ -379,25 +401,98 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         from ..truth.montecarlo import monte_carlo
         res = monte_carlo(cfg, args.monte_carlo, workers=args.workers, scheduler=args.scheduler,
                           progress=progress, seed=args.seed)
-        P = res.covariance()
-        print(f"{sc.name}: {res.n_runs} Monte Carlo runs, {cfg.duration / 3600:g} h at {cfg.sample_rate:g} Hz")
-        sd = np.sqrt(np.maximum(np.diag(P), 0.0))
-        print(f"  final 1-sigma: east {sd[0]:.1f} m, north {sd[1]:.1f} m, horizontal "
-              f"{math.hypot(sd[0], sd[1]) / NMI:.3f} n mile")
+        print(f"{sc.name}: {res.n_runs} Monte Carlo runs, {cfg.duration / 3600:g} h at {cfg.sample_rate:g} Hz, "
+              f"root seed {args.seed} (each error term drawn from its stated value as 1-sigma; noise on)")
+        print(_monte_carlo_summary(res, _linear_sigma(sc, cfg.duration, args.scenario)))
     else:
+        from ..display import text_table
         from ..truth.simulate import simulate
         res = simulate(cfg, progress=progress)
         p = res.position_error
         hz = res.horizontal_position_error()
         print(f"{sc.name}: {cfg.duration / 3600:g} h at {cfg.sample_rate:g} Hz, seed {args.seed}, "
               f"noise {'on' if cfg.noise else 'off'}")
-        for i in sorted({int(np.argmin(np.abs(res.time - x))) for x in (3600.0, 86400.0, res.time[-1])}):
-            print(f"  t = {res.time[i] / 3600:6.2f} h: east {p[i, 0]:10.1f} m  north {p[i, 1]:10.1f} m  "
-                  f"horizontal {hz[i] / NMI:.3f} n mile")
+        picks = sorted({int(np.argmin(np.abs(res.time - x))) for x in (3600.0, 86400.0, res.time[-1])})
+        cols = [("time [h]", res.time[picks] / 3600.0, ".2f", "h"),
+                ("east position error [m]", p[picks, 0], ".1f", "m"),
+                ("north position error [m]", p[picks, 1], ".1f", "m"),
+                ("horizontal position error [n mile]", hz[picks] / NMI, ".3f", "n mile")]
+        cells = [_column(v, fmt, unit) for _, v, fmt, unit in cols]
+        print("\n".join(text_table([c[0] for c in cols], [[c[k] for c in cells] for k in range(len(picks))],
+                                   left=0, indent="  ", width=12)))
     if args.output:
         res.save(args.output)
         print(f"  written: {args.output}")
     return EXIT_OK
+
+
+LINEAR_CHEAP_OPERATIONS = 3e7
+"""Largest linear-propagation work estimate (:func:`rinscov.worksize.linear_work`,
+``states**2`` products; about 1e7 a second) that ``simulate --monte-carlo``
+spends on the linear model's 1-sigma to compare with: every static scenario
+on the fast path, a moving vehicle up to about an hour at a 1 s step."""
+
+
+def _linear_sigma(sc: "Scenario", duration: float, path: str) -> "tuple[Any, str]":
+    """The linear model's output variances (9,) at ``duration`` and a note,
+    or (None, why not and the command that gives them) when the propagation
+    is not cheap (:data:`LINEAR_CHEAP_OPERATIONS`)."""
+    from dataclasses import replace
+
+    from .. import worksize
+    from ..linear.propagate import propagate_scenario
+    lin = replace(sc, duration=duration) if duration != sc.duration else sc
+    work = worksize.linear_work(lin, n_outputs=1, keep_covariance=False)
+    if work.operations > LINEAR_CHEAP_OPERATIONS:
+        how = f"rinscov propagate {path} --times {duration:g}s"
+        if duration > sc.duration:
+            how += f" (after raising the scenario's duration to {duration:g} s)"
+        return None, (f"linear model 1-sigma not computed here: its propagation is not cheap ({work.detail}; "
+                      f"{work.operations:.2g} operations); '{how}' prints it (horizontal 1-sigma)")
+    res = propagate_scenario(lin, times=[duration], covariance=True, keep_covariance=False)
+    var = cast("FloatArray", res.y_var)             # a covariance propagation gives the output variances
+    return var[-1], (f"linear model 1-sigma: the linear covariance of the same scenario at {duration / 3600:g} h, "
+                     "the stated values as 1-sigma")
+
+
+def _monte_carlo_summary(res: "MonteCarloResult", linear: "tuple[Any, str]") -> str:
+    """The final errors of a Monte Carlo set: mean, standard deviation and
+    RMS over the runs per quantity, and the linear model's 1-sigma."""
+    import numpy as np
+
+    from ..display import round_off, text_table, unit_floor
+    from ..earth import ARCSEC, NMI
+    var, note = linear
+    x = res.final                                                    # (n_runs, 9)
+    hz = np.hypot(x[:, 0], x[:, 1])
+    quantities = [("east position error [m]", x[:, 0], 1.0, "m", ".1f", [0]),
+                  ("north position error [m]", x[:, 1], 1.0, "m", ".1f", [1]),
+                  ("horizontal position error [m]", hz, 1.0, "m", ".1f", [0, 1]),
+                  ("horizontal position error [n mile]", hz / NMI, 1.0 / NMI, "n mile", ".3f", [0, 1]),
+                  ("east velocity error [m/s]", x[:, 3], 1.0, "m/s", ".4f", [3]),
+                  ("north velocity error [m/s]", x[:, 4], 1.0, "m/s", ".4f", [4]),
+                  ("heading error [arcsec]", x[:, 8] / ARCSEC, 1.0 / ARCSEC, "arcsec", ".3f", [8])]
+    rows = []
+    for label, v, scale, unit, fmt, idx in quantities:
+        mean, std = float(np.mean(v)), float(np.std(v))              # std about the mean, 1/N
+        rms = float(np.sqrt(np.mean(v * v)))                         # = sqrt(mean^2 + std^2)
+        vals = [mean, std, rms]
+        if var is not None:
+            vals.append(float(np.sqrt(max(float(np.sum(var[idx])), 0.0))) * scale)
+        rows.append([label] + [format(z, fmt) for z in round_off(vals, floor=unit_floor(unit))])
+    headers = ["final error over the runs", "mean", "standard deviation", "RMS"]
+    if var is not None:
+        headers.append("linear model 1-sigma")
+    n = res.n_runs
+    lines = [f"  at t = {res.time[-1] / 3600:g} h, over {n} runs:"]
+    lines += text_table(headers, rows, indent="  ", width=12)
+    lines += ["  mean: the average over the runs; standard deviation: the spread about that mean (1/N); "
+              "RMS: about zero, sqrt(mean^2 + standard deviation^2)",
+              "  horizontal: the length of the (east, north) error (its RMS is the DRMS)",
+              "  the errors are drawn with zero mean: the RMS, not the standard deviation, estimates the linear "
+              f"1-sigma (to about 1/sqrt(2N) = {100.0 / math.sqrt(2.0 * n):.0f} % with N = {n})",
+              "  " + note]
+    return "\n".join(lines)
 
 
 def cmd_models(args: argparse.Namespace) -> int:

@@ -10,6 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..checks import FloatArray
+from ..display import round_off, round_value, text_table
 from ..fusion import Selector
 from ..io import kind_name, load
 from ..linear.modes import ModesError, damped_modes, harmonic_response, modes_table
@@ -57,17 +58,52 @@ def _damped_table(sc: Scenario) -> str:
     from ..damping import schuler_frequency
     ws = schuler_frequency(sc.latitude, sc.height)
     lines = [f"\nmodes of the navigation block at t = 0 with the scenario's damping "
-             f"(Schuler period {2 * math.pi / ws / 60:.2f} min at the initial place)",
-             f"  {'horizontal mode':<16s} {'|lambda| (rad/s)':>16s} {'period (min)':>13s} {'damping ratio':>14s} "
-             f"{'time constant (min)':>20s}"]
-    for mode, rows in damped_modes(sc):
-        for r in rows:
+             f"(Schuler period {2 * math.pi / ws / 60:.2f} min at the initial place)"]
+    headers = ["horizontal mode", "natural frequency |lambda| [rad/s]", "oscillation period [min]",
+               "damping ratio [-]", "time constant [min]"]
+    rows = []
+    for mode, poles in damped_modes(sc):
+        for r in poles:
             per = "real pole" if r.real else f"{r.oscillation_period / 60:.2f}"
             tc = "undamped" if abs(r.damping) < 1e-9 else f"{r.time_constant / 60:.2f}"
-            lines.append(f"  {mode:<16s} {r.natural_frequency:16.5e} {per:>13s} {r.damping:14.4f} {tc:>20s}")
+            rows.append([mode, f"{r.natural_frequency:.5e}", per, f"{r.damping:.4f}", tc])
+    lines += text_table(headers, rows, indent="  ", width=16)
     lines.append("  (the Foucault coupling splits each damped Schuler pair in two that share the designed "
                  "damping on average; see docs/damping.md)")
     return "\n".join(lines)
+
+
+def foucault_sentence(lat: float, h: float = 0.0) -> str:
+    """The lines under the modes table that say why the eigen Schuler period
+    is not the textbook one: the Earth rate's vertical component ``Omega sin
+    L`` couples the east and north channels (Foucault) and splits the Schuler
+    pair into ``w+- = w_F +- Omega sin L``, ``w_F = sqrt(w_s^2 + (Omega sin
+    L)^2)`` (to first order ``w_s +- Omega sin L``); the eigen Schuler
+    frequency is their mean ``w_F`` (``docs/design.md``).  The split is
+    exact for ``R_M = R_N``; the ellipsoid widens it by a relative 1e-3 or
+    less of ``Omega sin L`` (the quartic of :mod:`rinscov.linear.modes`).
+    The periods printed are the table's (:func:`rinscov.linear.modes.modes`).
+
+    Parameters
+    ----------
+    lat : float, rad
+    h : float, m
+    """
+    from .. import earth
+    from ..linear.modes import closed_form, modes
+    by_name = {m.name: m for m in modes(lat, h)}
+    ws = closed_form(lat, h)["schuler_textbook"][0]
+    wz = earth.OMEGA_IE * abs(math.sin(lat))
+    eig = by_name["Schuler"].period / 60.0
+    book = 2 * math.pi / ws / 60.0
+    plus, minus = by_name["Schuler+"].period / 60.0, by_name["Schuler-"].period / 60.0
+    return (f"  Foucault coupling: Omega sin L = {wz:.4e} rad/s (the Earth rate's vertical component at "
+            f"{math.degrees(lat):.4g} deg) splits the Schuler pair into\n"
+            f"  w+- = w_F +- Omega sin L ({plus:.3f} and {minus:.3f} min; first order: w_s +- Omega sin L, "
+            f"{2 * math.pi / (ws + wz) / 60.0:.3f} and {2 * math.pi / (ws - wz) / 60.0:.3f} min), so that the\n"
+            f"  eigen Schuler period 2 pi / w_F = {eig:.3f} min, w_F = sqrt(w_s^2 + (Omega sin L)^2), is "
+            f"{book - eig:.3f} min shorter than the\n"
+            f"  textbook 2 pi / w_s = {book:.3f} min (w_s = {ws:.5e} rad/s)")
 
 
 def modes_report(target: str | None, lat_deg: float = 45.0) -> str:
@@ -82,7 +118,7 @@ def modes_report(target: str | None, lat_deg: float = 45.0) -> str:
     place = _scenario_place(obj)
     if place is not None:
         lat, h, C_nb, heading = place
-    out = [modes_table(lat, h)]
+    out = [modes_table(lat, h) + foucault_sentence(lat, h)]
     if isinstance(obj, Scenario) and not obj.navigation.undamped:
         out.append(_damped_table(obj))
     if target is None:
@@ -93,21 +129,22 @@ def modes_report(target: str | None, lat_deg: float = 45.0) -> str:
     n = len(tls)
     out.append(f"\nresponse to modulated constant biases, {label}, cycle {T:g} s, at rest, "
                f"heading {heading:g} deg")
-    head = f"  {'n':>3s} {'period':>10s} {'|G| gyro':>11s} {'|G| accel':>11s}"
+    headers = ["harmonic n", "period [s]", "largest gain, gyro [m per rad/s]", "largest gain, accel [m per m/s^2]"]
+    cols = [[f"{r.harmonic:d}" for r in rows], [f"{r.period:.5g}" for r in rows],
+            [f"{v:.4g}" for v in round_off([r.gain_gyro for r in rows])],
+            [f"{v:.4g}" for v in round_off([r.gain_accel for r in rows])]]
     for k in range(n):
         tag = f"IMU{k + 1} " if n > 1 else ""
-        head += f" {tag + 'm/(deg/h)':>15s} {tag + 'm/ug':>12s}"
-    out.append(head)
-    for r in rows:
-        line = f"  {r.harmonic:3d} {r.period:9.5g}s {r.gain_gyro:11.4g} {r.gain_accel:11.4g}"
-        for k in range(n):
-            line += f" {r.amp_gyro[k]:15.4g} {r.amp_accel[k]:12.4g}"
-        out.append(line)
-    out.append("  |G|: largest gain into (dr_E, dr_N), m per rad/s (gyro) and m per m/s^2 (accel); "
-               "amplitudes for the worst unit horizontal bias of each IMU")
+        headers += [f"{tag}position amplitude [m per deg/h]", f"{tag}position amplitude [m per ug]"]
+        cols.append([f"{v:.4g}" for v in round_off([r.amp_gyro[k] for r in rows])])
+        cols.append([f"{v:.4g}" for v in round_off([r.amp_accel[k] for r in rows])])
+    out += text_table(headers, [[c[i] for c in cols] for i in range(len(rows))], left=0, indent="  ", width=14)
+    out.append("  largest gain: of (dr_E, dr_N) per unit input at the harmonic; position amplitude: for the worst "
+               "unit horizontal bias of each IMU")
     for k in range(n):
         res = dc[k]
         tag = f"IMU {k + 1}: " if n > 1 else ""
+        horizontal = round_value(float(np.max(np.abs(res[:2, :2]))), 1.0)        # a fraction of a unit bias
         out.append(f"  {tag}unmodulated fraction of a unit bias (cycle mean): horizontal "
-                   f"{float(np.max(np.abs(res[:2, :2]))):.3g}, vertical (z bias) {res[2, 2]:.4g}")
+                   f"{horizontal:.3g}, vertical (z bias) {round_value(float(res[2, 2]), 1.0):.4g}")
     return "\n".join(out)

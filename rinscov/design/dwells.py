@@ -71,6 +71,9 @@ class DwellDesign:
     solver: str
 
     def to_text(self) -> str:
+        """The printed design (a bias residual below round-off of the cycle
+        time printed as 0, :mod:`rinscov.display`)."""
+        from ..display import round_value
         lines = [f"dwell design for scheme {self.scheme.name!r} (objective: {self.objective})"]
         for k, v in self.dwells.items():
             lines.append(f"  {k:<12s} = {v:.9g} s")
@@ -81,6 +84,7 @@ class DwellDesign:
         lines.append(f"  dwell bounds = [{self.min_dwell:g} s, {hi}]")
         for c, r in self.residuals.items():
             unit = "s" if "_bias_" in c else "per unit error"
+            r = round_value(r, self.period) if "_bias_" in c else r      # a bias integral's scale: the cycle
             lines.append(f"  residual {c}: {r:.3g} {unit}")
         lines.append(f"  solver: {self.solver}")
         return "\n".join(lines)

@@ -229,27 +229,36 @@ class FusionDesign:
     extra: dict[str, Any] = field(default_factory=dict)
 
     def to_text(self) -> str:
+        """The printed design: the weights and the criteria of the design and
+        the compared policies (headers with units; a bias residual below
+        round-off of the cycle time printed as 0, :mod:`rinscov.display`)."""
+        from ..display import round_value, text_table
         unit = {"noise": "rad^2/cycle" if self.sensor == "gyro" else "(m/s)^2/cycle",
                 "ripple": "rad" if self.with_imus else "s/unit bias",
                 "ripple_rms": "rad" if self.with_imus else "s/unit bias",
                 "vertical": "rad/cycle" if self.sensor == "gyro" else "m/s/cycle"}
         if not self.with_imus:
             unit["noise"] = "s (unit sigmas)"
+        n_imu = self.weights.shape[1]
         lines = [f"fusion design {self.policy.name!r} (objective: {self.objective}, {self.sensor} data)",
-                 "  weights per elementary interval [s): " + ", ".join(
-                     f"IMU {k + 1}" for k in range(self.weights.shape[1]))]
-        for a, b, w in self.policy.pieces:
-            lines.append(f"    [{a:7.6g}, {b:7.6g})  " + "  ".join(f"{x:.6f}" for x in w))
+                 "  weights per elementary interval of the cycle:"]
+        rows = [[f"[{a:g}, {b:g})"] + [f"{x:.6f}" for x in w] for a, b, w in self.policy.pieces]
+        lines += text_table(["interval [s]"] + [f"weight of IMU {k + 1} [-]" for k in range(n_imu)], rows,
+                            indent="    ", width=12)
         names = ["design"] + list(self.comparison)
-        rows = [self.criteria] + list(self.comparison.values())
-        lines.append("  criteria:" + "".join(f"{n:>14s}" for n in names))
+        crit = [self.criteria] + list(self.comparison.values())
+        period = float(self.edges[-1] - self.edges[0])
+        rows = []
         for c in FUSION_OBJECTIVES + ("residual",):
-            vals = [r.get(c) for r in rows]
+            vals = [r.get(c) for r in crit]
             if all(v is None for v in vals):
                 continue
             u = unit.get(c, "s/unit bias")
-            lines.append(f"    {c:<11s}" + "".join(f"{v:14.6g}" if v is not None else f"{'-':>14s}"
-                                                     for v in vals) + f"  {u}")
+            if c == "residual":         # the largest horizontal bias integral, s per unit bias: scale the cycle
+                vals = [None if v is None else round_value(cast(float, v), period) for v in vals]
+            rows.append([c, u] + [f"{v:.6g}" if v is not None else "-" for v in vals])
+        lines.append("  criteria:")
+        lines += text_table(["criterion", "unit"] + names, rows, left=2, indent="    ", width=14)
         lines.append(f"  solver: {self.solver}")
         return "\n".join(lines)
 

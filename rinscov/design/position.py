@@ -79,11 +79,14 @@ class PositionDesign:
     dimension: int
 
     def to_text(self) -> str:
+        """The printed design: the horizontal position error of the design
+        and of the compared policies (headers with units)."""
+        from ..display import text_table
         lines = [f"fusion weights minimising the {self.measure} horizontal position error at "
-                 f"{self.at / 3600:g} h ({self.dimension} free direction(s) of the weights)",
-                 f"  {'policy':<32s} {'deterministic':>14s} {'1-sigma':>12s}"]
-        for name, (d, s) in self.errors.items():
-            lines.append(f"  {name:<32s} {d:11.1f} m  {s:9.1f} m")
+                 f"{self.at / 3600:g} h ({self.dimension} free direction(s) of the weights)"]
+        lines += text_table(["policy", "deterministic horizontal position error [m]", "horizontal 1-sigma [m]"],
+                            [[name, f"{d:.1f}", f"{s:.1f}"] for name, (d, s) in self.errors.items()],
+                            indent="  ", width=16)
         lines.append(f"  optimiser prediction {self.predicted:.3f} m, propagated {self.value:.3f} m")
         return "\n".join(lines)
 

@@ -55,6 +55,11 @@ QUANTITIES: tuple[Quantity, ...] = (
     ("vel_E", 3, "m/s", 1.0),
     ("vel_N", 4, "m/s", 1.0),
 )
+WORDS = {"pos_E": "east position error", "pos_N": "north position error", "pos_H": "horizontal position error",
+         "pos_H_nmi": "horizontal position error", "att_E": "attitude error about east",
+         "att_N": "attitude error about north", "att_U": "heading error", "vel_E": "east velocity error",
+         "vel_N": "north velocity error"}
+"""The printed header of each :data:`QUANTITIES` name (the CSV and JSON keep the names)."""
 LEVELS = ("term", "kind", "type")
 _INITIAL_KIND = {"psi": "attitude", "phi": "attitude", "dv": "velocity", "dr": "position",
                  "dlat": "position", "dlon": "position", "dh": "position"}
@@ -190,47 +195,57 @@ class BudgetResult:
     # --------------------------------------------------------- rendering
     def _render_rows(self, level: str,
                      quantities: Collection[str]) -> tuple[list[Quantity], list[tuple[float, _Block]]]:
+        """Quantities and, per time, the (deterministic, 1-sigma) cells of every
+        source and the total, round-off printed as 0 (:mod:`rinscov.display`:
+        per time and quantity, the scale is the largest of those values)."""
+        from ..display import round_off, unit_floor
         qs = [q for q in QUANTITIES if q[0] in quantities]
         names, det, var = self.grouped(level)
         out = []
         for it, t in enumerate(self.times):
-            block: _Block = []
-            for name, d, v in list(zip(names, det[:, it], var[:, it])) + [
-                    ("total", self.total_det[it], self.total_var[it])]:
-                cells = []
-                for q in qs:
-                    dv, sv = self._quantity(d, v, q)
-                    cells.append((float(dv), float(sv)))
-                block.append((name, cells))
+            rows = list(zip(names, det[:, it], var[:, it])) + [("total", self.total_det[it], self.total_var[it])]
+            cols = []
+            for q in qs:
+                pairs = np.array([self._quantity(d, v, q) for _, d, v in rows], dtype=float)     # (n_rows, 2)
+                cols.append(round_off(pairs, floor=unit_floor(q[2])))
+            block: _Block = [(name, [(float(c[k, 0]), float(c[k, 1])) for c in cols])
+                             for k, (name, _, _) in enumerate(rows)]
             out.append((float(t), block))
         return qs, out
 
     def to_text(self, level: str = "kind",
                 quantities: Collection[str] = ("pos_E", "pos_N", "pos_H_nmi", "att_U")) -> str:
         """Terminal table: per time, one line per source: deterministic value
-        and 1-sigma of each quantity."""
+        and 1-sigma of each quantity (headers in words with units,
+        :data:`WORDS`; round-off printed as 0)."""
+        from ..display import text_table
         qs, blocks = self._render_rows(level, quantities)
-        w = max([len("total")] + [len(n) for _, b in blocks for n, _ in b]) + 2
-        lines = [f"budget of {self.scenario!r} (deterministic with stated values | 1-sigma with them as sigmas)"]
-        head = "source".ljust(w) + "".join(f"{q[0] + ' [' + q[2] + ']':>28}" for q in qs)
+        sub = f"{'deterministic':>14s} |{'1-sigma':>11s}"
+        headers = ["source"] + [f"{WORDS[q[0]]} [{q[2]}]\n{sub}" for q in qs]
+        lines = [f"budget of {self.scenario!r}: per source, the deterministic contribution with the stated "
+                 "values | the 1-sigma contribution with the values as 1-sigma of independent sources"]
         for t, block in blocks:
+            rows = [[name] + [f"{d:>14.4g} |{s:>11.4g}" for d, s in cells] for name, cells in block]
+            table = text_table(headers, rows, width=27)
             lines.append("")
             lines.append(f"t = {t:g} s ({t / 3600:g} h)")
-            lines.append(head)
-            for name, cells in block:
-                if name == "total":
-                    lines.append("-" * len(head))
-                lines.append(name.ljust(w) + "".join(f"{d:>14.4g} |{s:>11.4g}" for d, s in cells))
+            lines += table[:-1]
+            lines.append("-" * len(table[-2]))          # above the total
+            lines.append(table[-1])
+        lines.append("")
+        lines.append("horizontal position error: deterministic, the length of the (east, north) contribution "
+                     "(these lengths do not add up); 1-sigma, sqrt(var_E + var_N) (the variances add up)")
         return "\n".join(lines) + "\n"
 
     def to_markdown(self, level: str = "kind",
                     quantities: Collection[str] = ("pos_E", "pos_N", "pos_H_nmi", "att_U")) -> str:
-        """Markdown tables, one per time; cells ``deterministic / 1-sigma``."""
+        """Markdown tables, one per time; cells ``deterministic / 1-sigma``
+        (round-off printed as 0)."""
         qs, blocks = self._render_rows(level, quantities)
         lines = [f"Budget of `{self.scenario}`: deterministic contribution / 1-sigma contribution."]
         for t, block in blocks:
             lines += ["", f"**t = {t / 3600:g} h**", "",
-                      "| source | " + " | ".join(f"{q[0]} [{q[2]}]" for q in qs) + " |",
+                      "| source | " + " | ".join(f"{WORDS[q[0]]} [{q[2]}]" for q in qs) + " |",
                       "|---|" + "---:|" * len(qs)]
             for name, cells in block:
                 nm = f"**{name}**" if name == "total" else f"`{name}`"

@@ -607,45 +607,50 @@ class KalmanResult:
             parts.append(s)
         return "; ".join(parts)
 
-    def to_text(self, times: Iterable[float] | None = None) -> str:
-        """Terminal table of :meth:`summary` (horizontal 1-sigma in m and n mile)."""
+    def _summary_columns(self, times: Iterable[float] | None) -> tuple[list[str], list[list[str]]]:
+        """Headers (words with units) and formatted cells of :meth:`summary`,
+        round-off printed as 0 (:mod:`rinscov.display`)."""
+        from ..display import round_off, unit_floor
         rows = self.summary(times)
+        cols: list[tuple[str, list[float | None], str]] = [
+            ("unaided [m]", [r["unaided_m"] for r in rows], "m"),
+            ("aided [m]", [r["aided_m"] for r in rows], "m"),
+            ("aided [n mile]", [r["aided_m"] / earth.NMI for r in rows], "n mile")]
+        if self.consider:
+            cols.append(("filter believes [m]", [r["filter_m"] for r in rows], "m"))
+        cols += [("peak aided up to then [m]", [r["peak_m"] for r in rows], "m"),
+                 ("heading 1-sigma [arcsec]", [r["att_U_arcsec"] for r in rows], "arcsec"),
+                 ("horizontal velocity 1-sigma [m/s]", [r["vel_H_mps"] for r in rows], "m/s")]
+        cells = [[f"{r['time_s'] / 3600:g}" for r in rows]]
+        for _, vals, unit in cols:
+            shown = round_off([math.nan if v is None else v for v in vals], floor=unit_floor(unit))
+            cells.append(["-" if v is None else f"{x:.4g}" for v, x in zip(vals, shown)])
+        headers = ["time [h]"] + [c[0] for c in cols]
+        return headers, [[c[k] for c in cells] for k in range(len(rows))]
+
+    def to_text(self, times: Iterable[float] | None = None) -> str:
+        """Terminal table of :meth:`summary` (horizontal 1-sigma in m and n
+        mile; headers in words with units, round-off printed as 0)."""
+        from ..display import text_table
+        headers, rows = self._summary_columns(times)
         lines = [f"Kalman analysis of {self.scenario!r}: {self._describe()}",
                  "filter model: " + (self.meta.get("filter", "the true model (optimal filter)")),
-                 "horizontal 1-sigma (DRMS); 'aided' is the true error just before an update due then", ""]
-        head = f"{'t [h]':>8}{'unaided [m]':>14}{'aided [m]':>12}{'aided [nmi]':>13}"
-        if self.consider:
-            head += f"{'filter [m]':>12}"
-        head += f"{'peak [m]':>11}{'att_U [arcsec]':>16}{'vel_H [m/s]':>13}"
-        lines.append(head)
-        for r in rows:
-            u = "-" if r["unaided_m"] is None else f"{r['unaided_m']:.4g}"
-            s = (f"{r['time_s'] / 3600:>8g}{u:>14}{r['aided_m']:>12.4g}{r['aided_m'] / earth.NMI:>13.4g}")
-            if self.consider:
-                s += f"{r['filter_m']:>12.4g}"
-            s += f"{r['peak_m']:>11.4g}{r['att_U_arcsec']:>16.4g}{r['vel_H_mps']:>13.4g}"
-            lines.append(s)
+                 "position columns: horizontal 1-sigma (DRMS); 'aided' is the true error just before an update "
+                 "due then", ""]
+        lines += text_table(headers, rows, left=0, width=13)
         lines.append("")
         lines.append(f"{len(self.updates)} updates; method {self.method}")
         return "\n".join(lines) + "\n"
 
     def to_markdown(self, times: Iterable[float] | None = None) -> str:
-        """Markdown table of :meth:`summary`."""
-        rows = self.summary(times)
-        cols = ["t [h]", "unaided [m]", "aided [m]", "aided [n mile]"] + (["filter believes [m]"] if self.consider
-                                                                         else []) + \
-            ["peak [m]", "att_U [arcsec]", "vel_H [m/s]"]
+        """Markdown table of :meth:`summary` (round-off printed as 0)."""
+        headers, rows = self._summary_columns(times)
         lines = [f"Kalman analysis of `{self.scenario}`: {self._describe()}. Filter model: "
                  f"{self.meta.get('filter', 'the true model (optimal filter)')}. Horizontal 1-sigma (DRMS), "
                  "the aided value just before an update due at that time.", "",
-                 "| " + " | ".join(cols) + " |", "|" + "---:|" * len(cols)]
+                 "| " + " | ".join(headers) + " |", "|" + "---:|" * len(headers)]
         for r in rows:
-            cells = [f"{r['time_s'] / 3600:g}", "-" if r["unaided_m"] is None else f"{r['unaided_m']:.4g}",
-                     f"{r['aided_m']:.4g}", f"{r['aided_m'] / earth.NMI:.4g}"]
-            if self.consider:
-                cells.append(f"{r['filter_m']:.4g}")
-            cells += [f"{r['peak_m']:.4g}", f"{r['att_U_arcsec']:.4g}", f"{r['vel_H_mps']:.4g}"]
-            lines.append("| " + " | ".join(cells) + " |")
+            lines.append("| " + " | ".join(r) + " |")
         return "\n".join(lines) + "\n"
 
     def to_csv(self, path: str | os.PathLike[str] | None = None) -> str:
@@ -790,36 +795,52 @@ class FixIntervalTable:
     def _label(self, r: Mapping[str, Any]) -> str:
         return "none (free inertial)" if r["interval_s"] is None else f"every {_fmt_time(r['interval_s'])}"
 
-    def to_text(self) -> str:
-        """Terminal table."""
+    def _cells(self) -> tuple[bool, list[list[float]], list[float], list[float | None]]:
+        """(consider, sigma rows, peaks, filter beliefs at the last time), m,
+        round-off printed as 0 (:mod:`rinscov.display`, scale the table's largest value)."""
+        from ..display import round_off, unit_floor
         consider = any(r.get("filter_m") is not None for r in self.rows)
-        lines = [f"{self.scenario!r}: horizontal 1-sigma (DRMS, m) with position fixes "
-                 f"(sigma {self.sigma:g} m per axis); value just before a fix due at that time",
+        sig = np.array([r["sigma_m"] for r in self.rows], dtype=float)
+        peak = np.array([r["peak_m"] for r in self.rows], dtype=float)
+        filt = [None if r.get("filter_m") is None else float(r["filter_m"][-1]) for r in self.rows]
+        scale = float(max(np.max(np.abs(sig), initial=0.0), np.max(np.abs(peak), initial=0.0)))
+        floor = unit_floor("m")
+        shown_f = round_off([math.nan if f is None else f for f in filt], scale, floor)
+        return (consider, [list(map(float, x)) for x in round_off(sig, scale, floor)],
+                [float(x) for x in round_off(peak, scale, floor)],
+                [None if f is None else float(x) for f, x in zip(filt, shown_f)])
+
+    def to_text(self) -> str:
+        """Terminal table (headers in words with units, round-off printed as 0)."""
+        from ..display import text_table
+        consider, sig, peak, filt = self._cells()
+        lines = [f"{self.scenario!r}: horizontal 1-sigma (DRMS) with position fixes "
+                 f"(sigma {self.sigma:g} m per axis); the value just before a fix due at that time",
                  f"filter model: {self.filter}", ""]
-        head = f"{'fixes':<22}" + "".join(f"{_fmt_time(t):>12}" for t in self.times) + f"{'peak':>12}"
+        headers = ["position fixes"] + [f"at {_fmt_time(t)} [m]" for t in self.times] + ["peak [m]"]
         if consider:
-            head += "   filter believes at " + _fmt_time(self.times[-1])
-        lines.append(head)
-        for r in self.rows:
-            s = f"{self._label(r):<22}" + "".join(f"{v:>12.4g}" for v in r["sigma_m"]) + f"{r['peak_m']:>12.4g}"
-            if consider and r.get("filter_m") is not None:
-                s += f"   {r['filter_m'][-1]:.4g}"
-            lines.append(s)
+            headers.append(f"filter believes at {_fmt_time(self.times[-1])} [m]")
+        rows = []
+        for r, s, p, f in zip(self.rows, sig, peak, filt):
+            row = [self._label(r)] + [f"{v:.4g}" for v in s] + [f"{p:.4g}"]
+            if consider:
+                row.append("-" if f is None else f"{f:.4g}")
+            rows.append(row)
+        lines += text_table(headers, rows, width=12)
         return "\n".join(lines) + "\n"
 
     def to_markdown(self) -> str:
-        """Markdown table (m, and n mile for the last time)."""
-        consider = any(r.get("filter_m") is not None for r in self.rows)
+        """Markdown table (m, and n mile for the last time; round-off printed as 0)."""
+        consider, sig, peak, filt = self._cells()
         cols = ["position fixes"] + [f"{_fmt_time(t)} [m]" for t in self.times] + [
             f"{_fmt_time(self.times[-1])} [n mile]", "peak [m]"] + (["filter believes [m]"] if consider else [])
         lines = [f"`{self.scenario}`: horizontal 1-sigma (DRMS) with position fixes of {self.sigma:g} m "
                  f"(1-sigma per axis), just before a fix due at that time. Filter model: {self.filter}.", "",
                  "| " + " | ".join(cols) + " |", "|---|" + "---:|" * (len(cols) - 1)]
-        for r in self.rows:
-            cells = [self._label(r)] + [f"{v:.4g}" for v in r["sigma_m"]] + [
-                f"{r['sigma_m'][-1] / earth.NMI:.3g}", f"{r['peak_m']:.4g}"]
+        for r, s, p, f in zip(self.rows, sig, peak, filt):
+            cells = [self._label(r)] + [f"{v:.4g}" for v in s] + [f"{s[-1] / earth.NMI:.3g}", f"{p:.4g}"]
             if consider:
-                cells.append("-" if r.get("filter_m") is None else f"{r['filter_m'][-1]:.4g}")
+                cells.append("-" if f is None else f"{f:.4g}")
             lines.append("| " + " | ".join(cells) + " |")
         return "\n".join(lines) + "\n"
 

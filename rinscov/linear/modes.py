@@ -333,17 +333,20 @@ def modes_table(lat: float, h: float = 0.0) -> str:
     h : float, m
         Height above the ellipsoid.
     """
+    from ..display import text_table
     ms = modes(lat, h)
     lines = [f"static error modes at latitude {math.degrees(lat):.4g} deg, h = {h:g} m "
-             "(psi model, vertical channel fixed)",
-             f"  {'mode':<11s} {'period (eigen)':>16s} {'closed form':>16s} {'rel. diff':>10s} "
-             f"{'textbook':>16s}"]
-    for m in ms:
-        lines.append(f"  {m.name:<11s} {_fmt_period(m.period):>16s} {_fmt_period(m.closed_period):>16s} "
-                     f"{m.rel_error:10.2e} {_fmt_period(m.textbook_period):>16s}")
+             "(psi model, vertical channel fixed)"]
+    headers = ["mode", "period from the eigenvalues of F", "period, closed form", "relative difference [-]",
+               "textbook period"]
+    rows = [[m.name, _fmt_period(m.period), _fmt_period(m.closed_period), f"{m.rel_error:.2e}",
+             _fmt_period(m.textbook_period)] for m in ms]
+    lines += text_table(headers, rows, indent="  ", width=16)
+    lines.append("  periods in min or h, as marked; relative difference: eigenvalues against the closed form, "
+                 "printed as computed")
     lines.append("  textbook: Schuler 2 pi sqrt(R/g) with R = sqrt(R_M R_N), Foucault 2 pi/(Omega sin L), "
                  "Earth 2 pi/Omega (sidereal day)")
-    return "\n".join(lines)
+    return "\n".join(lines) + "\n"
 
 
 def _fmt_period(p: float) -> str:
