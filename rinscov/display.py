@@ -6,9 +6,10 @@ and MAT files keep every value as computed):
 
 * a value is printed as 0 when its magnitude is at most :data:`ROUND_OFF`
   (1e-10) times its scale, the largest magnitude of the same quantity in
-  the same table (a column; for a column whose rows differ in unit, the
-  rows of the same unit; for a per-unit-error integral, what the CI gate
-  divides it by, the integral of the input's magnitude);
+  the same table (a column, or one time's block of a budget; for a column
+  whose rows differ in unit, the rows of the same unit), or a scale the
+  quantity has by definition (the cycle time for a bias integral in s, 1
+  for a fraction of a unit bias, the dwell for a difference of dwells);
 * navigation errors are also printed as 0 below an absolute floor,
   :data:`FLOORS` (1e-9 m, 1e-12 m/s, 1e-12 rad), so that a column that is
   round-off throughout (no error source reaches it) shows 0 too.
