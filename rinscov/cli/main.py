@@ -428,7 +428,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 LINEAR_CHEAP_OPERATIONS = 3e7
 """Largest linear-propagation work estimate (:func:`rinscov.worksize.linear_work`,
-``states**2`` products; about 1e7 a second) that ``simulate --monte-carlo``
+``states**2`` products, 5e6 to 1e7 a second: a few seconds) that ``simulate --monte-carlo``
 spends on the linear model's 1-sigma to compare with: every static scenario
 on the fast path, a moving vehicle up to about an hour at a 1 s step."""
 
@@ -449,7 +449,10 @@ def _linear_sigma(sc: "Scenario", duration: float, path: str) -> "tuple[Any, str
             how += f" (after raising the scenario's duration to {duration:g} s)"
         return None, (f"linear model 1-sigma not computed here: its propagation is not cheap ({work.detail}; "
                       f"{work.operations:.2g} operations); '{how}' prints it (horizontal 1-sigma)")
-    res = propagate_scenario(lin, times=[duration], covariance=True, keep_covariance=False)
+    try:
+        res = propagate_scenario(lin, times=[duration], covariance=True, keep_covariance=False)
+    except RinscovError as exc:         # e.g. a --duration beyond the scenario's trajectory: the runs stand
+        return None, f"linear model 1-sigma not computed: {_one_line(exc.message)}"
     var = cast("FloatArray", res.y_var)             # a covariance propagation gives the output variances
     return var[-1], (f"linear model 1-sigma: the linear covariance of the same scenario at {duration / 3600:g} h, "
                      "the stated values as 1-sigma")
