@@ -193,7 +193,7 @@ class Timeline:
         t_arr = np.asarray(t, dtype=float)
         n, k, tau = self.locate(np.atleast_1d(t_arr))
         th, _ = self._angle_rate(k, tau)
-        C = np.einsum("nij,njk->nik", self.C0[k], _rot_many(self.u_p[k], th))
+        C = np.matmul(self.C0[k], _rot_many(self.u_p[k], th))
         fac = self._cycle_factor(n)
         if fac is not None:
             F = np.stack([fac[int(m)] for m in n])
@@ -324,7 +324,7 @@ def _rot_many(u: FloatArray, theta: FloatArray) -> FloatArray:
     """R(u_i, theta_i) for rows of ``u`` (n, 3) and ``theta`` (n,)."""
     c = np.cos(theta)[:, None, None]
     s = np.sin(theta)[:, None, None]
-    P = np.einsum("ni,nj->nij", u, u)
+    P = u[:, :, None] * u[:, None, :]
     Sk = np.zeros_like(P)
     Sk[:, 0, 1], Sk[:, 0, 2], Sk[:, 1, 2] = -u[:, 2], u[:, 1], -u[:, 0]
     Sk[:, 1, 0], Sk[:, 2, 0], Sk[:, 2, 1] = u[:, 2], -u[:, 1], u[:, 0]

@@ -195,6 +195,11 @@ def _dgravity(lat: FloatArray, h: float) -> tuple[FloatArray, FloatArray]:
     return gL, gh
 
 
+def _tmul(C: FloatArray, v: FloatArray) -> FloatArray:
+    """``C^T v`` for stacks: C (n, 3, 3), v (n, 3) -> (n, 3)."""
+    return cast(FloatArray, np.matmul(v[:, None, :], C)[:, 0, :])
+
+
 def common_period(periods: Sequence[float], max_multiple: int = 1000, rtol: float = 1e-9) -> float | None:
     """Smallest integer multiple ``n * periods[0]`` (``n <= max_multiple``)
     that is an integer multiple of every period to ``rtol`` relative, s;
@@ -605,7 +610,7 @@ class ErrorModel:
             w_nb = np.zeros((n, 3))
         else:
             C_nb, w_nb = self.vehicle.attitude(t)
-        w_ib_b = np.einsum("nji,nj->ni", C_nb, w_ie + w_en) + w_nb
+        w_ib_b = _tmul(C_nb, w_ie + w_en) + w_nb
         L_b = self._lever_matrix(t, C_nb, w_ib_b, w_nb) if self.lever_arms.present else None
         C_np: list[FloatArray] = []
         w_ip: list[FloatArray] = []
@@ -617,14 +622,14 @@ class ErrorModel:
             else:
                 C_bp = tl.C_bp(t)
                 w_bp = tl.omega_bp_p(t)
-            Cnp = np.einsum("nij,njk->nik", C_nb, C_bp)
+            Cnp = np.matmul(C_nb, C_bp)
             C_np.append(Cnp)
-            w_ip.append(np.einsum("nji,nj->ni", C_bp, w_ib_b) + w_bp)
-            fp = np.einsum("nji,nj->ni", Cnp, f_n)
+            w_ip.append(_tmul(C_bp, w_ib_b) + w_bp)
+            fp = _tmul(Cnp, f_n)
             arm = self.lever_arms.imu(len(f_p))
             if L_b is not None and np.any(arm != 0):
                 # the accelerometers sense the specific force at their own point
-                fp = fp + np.einsum("nji,nj->ni", C_bp, L_b @ arm)
+                fp = fp + _tmul(C_bp, L_b @ arm)
             f_p.append(fp)
         if self.selector is None:
             w = np.ones((n, 1))
@@ -649,7 +654,7 @@ class ErrorModel:
         """``omega_eb_b = C_bn omega_en_n + omega_nb_b`` (n, 3), rad/s: the
         log at ``l`` senses ``v_b + omega_eb_b x l``."""
         _, w_en, _ = self.trajectory.rates(t)
-        w = np.einsum("nji,nj->ni", C_nb, w_en)
+        w = _tmul(C_nb, w_en)
         if not self.vehicle.static:
             w = w + self.vehicle.attitude(t)[1]
         return w
@@ -674,7 +679,7 @@ class ErrorModel:
             for sensor, x, rows, sign in (("gyro", w_ip[k], PSI, -1.0), ("accel", f_p[k], DV, 1.0)):
                 sl = cast(slice, lay[sensor])
                 cols = slice(sl.start - nn, sl.stop - nn)
-                out[:, rows, cols] = sign * wk * np.einsum("nij,njm->nim", C_np[k], input_matrix(x))
+                out[:, rows, cols] = sign * wk * np.matmul(C_np[k], input_matrix(x))
                 gm = lay[sensor + "_gm"]
                 if gm is not None:
                     out[:, rows, gm.start - nn:gm.stop - nn] = sign * wk * C_np[k]
@@ -683,7 +688,7 @@ class ErrorModel:
             C_nb = self._vehicle_C_nb(tt)
             w_ie, w_en, _ = self.trajectory.rates(tt)
             w_nb = np.zeros((len(tt), 3)) if self.vehicle.static else self.vehicle.attitude(tt)[1]
-            w_ib_b = np.einsum("nji,nj->ni", C_nb, w_ie + w_en) + w_nb
+            w_ib_b = _tmul(C_nb, w_ie + w_en) + w_nb
             CL = C_nb @ self._lever_matrix(tt, C_nb, w_ib_b, w_nb)     # uncompensated f at l, resolved in n
             for k, sl in enumerate(self.lever_layout):
                 out[:, DV, sl.start - nn:sl.stop - nn] = w[:, k][:, None, None] * CL
@@ -762,7 +767,7 @@ class ErrorModel:
         if source.sensor == "log":
             G, _ = self._log_gain(t)
             G = np.matmul(G, self._vehicle_C_nb(t))
-            W9 = np.einsum("nij,j,nkj->nik", G, cast(VelocityLog, self.log).noise**2, G)
+            W9 = np.matmul(G * cast(VelocityLog, self.log).noise**2, np.swapaxes(G, -1, -2))
         else:
             C_np, _, _, w = self.kinematics(t) if kin is None else kin
             k = source.imu
@@ -770,7 +775,7 @@ class ErrorModel:
             rows = PSI if source.sensor == "gyro" else DV
             C = C_np[k]
             W9 = np.zeros((C.shape[0], N_NAV, N_NAV))
-            W9[:, rows, rows] = (w[:, k] ** 2)[:, None, None] * np.einsum("nij,j,nkj->nik", C, se.white**2, C)
+            W9[:, rows, rows] = (w[:, k] ** 2)[:, None, None] * np.matmul(C * se.white**2, np.swapaxes(C, -1, -2))
         if self.vertical.mode == "fixed":
             W9[:, 5, :] = 0.0
             W9[:, :, 5] = 0.0
@@ -780,7 +785,7 @@ class ErrorModel:
         S[:N_NAV] = np.eye(N_NAV)
         if self.lag is not None:
             S[self.lag.start, 3] = S[self.lag.start + 1, 4] = -1.0
-        return np.einsum("ia,nab,jb->nij", S, W9, S)
+        return np.matmul(np.matmul(S, W9), S.T)
 
     # --------------------------------------------------------- breakpoints
     def breaks(self, t_a: float, t_b: float) -> FloatArray:
@@ -857,64 +862,62 @@ class ErrorModel:
         return s
 
     # ------------------------------------------------------- output maps
-    def _geom_at(self, t: float) -> tuple[float, float, float]:
-        lat = float(self.trajectory.latlon(t)[0][0])
-        R_M, R_N = self._geometry(lat)
-        return lat, R_M, R_N
-
     def dtheta_matrix(self, t: float = 0.0) -> FloatArray:
         """``M`` with ``dtheta = M dr`` (3, 3), 1/m."""
-        return self._dtheta_at(*self._geom_at(t))
+        return self._dtheta_many(np.atleast_1d(np.asarray(t, dtype=float)))[0]
 
-    @staticmethod
-    def _dtheta_at(lat: float, R_M: float, R_N: float) -> FloatArray:
-        return np.array([[0.0, -1.0 / R_M, 0.0],
-                         [1.0 / R_N, 0.0, 0.0],
-                         [math.tan(lat) / R_N, 0.0, 0.0]])
+    def _geom_many(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        lat = self.trajectory.latlon(t)[0]
+        R_M, R_N = earth.radii(lat, self.trajectory.h)
+        return lat, np.broadcast_to(R_M, lat.shape), np.broadcast_to(R_N, lat.shape)
+
+    def _dtheta_many(self, t: FloatArray) -> FloatArray:
+        lat, R_M, R_N = self._geom_many(t)
+        M = np.zeros((len(t), 3, 3))
+        M[:, 0, 1] = -1.0 / R_M
+        M[:, 1, 0] = 1.0 / R_N
+        M[:, 2, 0] = np.tan(lat) / R_N
+        return M
 
     def psi_to_phi(self, t: float = 0.0) -> FloatArray:
         """(9, 9) map from psi-form nav states to phi-form nav states at t."""
-        return self._psi_to_phi_at(*self._geom_at(t))
+        return self._psi_to_phi_many(np.atleast_1d(np.asarray(t, dtype=float)))[0]
 
-    def _psi_to_phi_at(self, lat: float, R_M: float, R_N: float) -> FloatArray:
-        M = self._dtheta_at(lat, R_M, R_N)
-        T = np.zeros((9, 9))
-        T[PSI, PSI] = np.eye(3)
-        T[PSI, DR] = M
-        T[DV, DV] = np.eye(3)
-        T[DV, DR] = skew(self.trajectory.v_n) @ M
+    def _psi_to_phi_many(self, t: FloatArray) -> FloatArray:
+        lat, R_M, R_N = self._geom_many(t)
+        M = self._dtheta_many(t)
+        T = np.zeros((len(t), 9, 9))
+        T[:, PSI, PSI] = np.eye(3)
+        T[:, PSI, DR] = M
+        T[:, DV, DV] = np.eye(3)
+        T[:, DV, DR] = skew(self.trajectory.v_n) @ M
         if self.vertical.mode == "fixed":
-            T[5, :] = 0.0            # the aided vertical velocity error is zero
-        T[6, 7] = 1.0 / R_M
-        T[7, 6] = 1.0 / (R_N * math.cos(lat))
-        T[8, 8] = 1.0
+            T[:, 5, :] = 0.0            # the aided vertical velocity error is zero
+        T[:, 6, 7] = 1.0 / R_M
+        T[:, 7, 6] = 1.0 / (R_N * np.cos(lat))
+        T[:, 8, 8] = 1.0
         return T
 
     def output_map(self, t: float = 0.0) -> FloatArray:
         """(9, N) map from the state to :data:`OUTPUTS` at time t."""
-        return self._output_map_at(*self._geom_at(t))
+        return self.output_maps(np.array([float(t)]))[0]
 
     def output_maps(self, t: ArrayLike) -> FloatArray:
-        """:meth:`output_map` at times t (n,), (n, 9, N): the positions in one call."""
+        """:meth:`output_map` at times t (n,), (n, 9, N)."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        lat = self.trajectory.latlon(t)[0]
-        R_M, R_N = earth.radii(lat, self.trajectory.h)
-        return np.stack([self._output_map_at(float(a), float(b), float(c)) for a, b, c in zip(lat, R_M, R_N)]) \
-            if len(t) else np.zeros((0, 9, self.n))
-
-    def _output_map_at(self, lat: float, R_M: float, R_N: float) -> FloatArray:
-        H = np.zeros((9, self.n))
+        H = np.zeros((len(t), 9, self.n))
         if self.formulation == "psi":
-            T = self._psi_to_phi_at(lat, R_M, R_N)
-            H[0:3, DR] = np.eye(3)
-            H[3:6, :N_NAV] = T[DV]
-            H[6:9, :N_NAV] = T[PSI]
+            T = self._psi_to_phi_many(t)
+            H[:, 0:3, DR] = np.eye(3)
+            H[:, 3:6, :N_NAV] = T[:, DV]
+            H[:, 6:9, :N_NAV] = T[:, PSI]
         else:
-            H[0, 7] = R_N * math.cos(lat)
-            H[1, 6] = R_M
-            H[2, 8] = 1.0
-            H[3:6, DV] = np.eye(3)
-            H[6:9, PSI] = np.eye(3)
+            lat, R_M, R_N = self._geom_many(t)
+            H[:, 0, 7] = R_N * np.cos(lat)
+            H[:, 1, 6] = R_M
+            H[:, 2, 8] = 1.0
+            H[:, 3:6, DV] = np.eye(3)
+            H[:, 6:9, PSI] = np.eye(3)
         return H
 
     def log_measurement_map(self, t: float = 0.0) -> FloatArray:

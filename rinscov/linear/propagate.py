@@ -307,10 +307,19 @@ def expm_batch(M: ArrayLike) -> FloatArray:
     position from attitude through velocity, stay exact to round-off:
     degree 7 for a one-second step, 12 at ``x = 1/8``); larger matrices go
     to :func:`scipy.linalg.expm`."""
+    return expm_scaled(M, np.ones(1))[0]
+
+
+def expm_scaled(M: ArrayLike, thetas: ArrayLike) -> FloatArray:
+    """``expm(theta M)`` for each ``theta`` in ``thetas`` (in [0, 1]) and each
+    matrix of the stack ``M`` (..., n, n): (len(thetas), ..., n, n).  One
+    balancing and one set of powers of ``M`` serve every theta (the method of
+    :func:`expm_batch`; its degree bound holds for theta <= 1)."""
     M = np.asarray(M, dtype=float)
+    th = np.asarray(thetas, dtype=float).ravel()
     n = M.shape[-1]
     if not M.size:
-        return np.zeros(M.shape)
+        return np.zeros((len(th),) + M.shape)
     ref = np.max(np.abs(M.reshape(-1, n, n)), axis=0)
     scale = matrix_balance(ref, permute=False, separate=True)[1][0] if n > 1 else np.ones(1)
     Mb = M * (1.0 / scale)[:, None] * scale[None, :]           # S^-1 M S, exact (powers of two)
@@ -318,8 +327,10 @@ def expm_batch(M: ArrayLike) -> FloatArray:
     if norm > 64.0:
         # long steps: repeated squaring would cost accuracy; scipy's Pade
         # (Al-Mohy & Higham 2009) is the better tool there
-        return expm(M)
+        return np.stack([expm(M * t) for t in th])
     sq = max(0, int(math.ceil(math.log2(norm / 0.125)))) if norm > 0.125 else 0
+    if sq and len(th) > 1:          # squaring is per theta
+        return np.stack([expm_scaled(M * t, np.ones(1))[0] for t in th])
     X = Mb / 2.0**sq
     x = norm / 2.0**sq
     # the remainder relative to x^3: entries of third order in the step
@@ -328,11 +339,14 @@ def expm_batch(M: ArrayLike) -> FloatArray:
     while bound > 2.0**-56 and degree < 16:
         degree += 1
         bound *= x / (degree + 1)
-    E = np.broadcast_to(np.eye(n), M.shape).copy()
-    term = E.copy()
+    eye = np.broadcast_to(np.eye(n), M.shape)
+    E = np.empty((len(th),) + M.shape)
+    E[:] = eye
+    term = eye.copy()
     for k in range(1, degree + 1):
         term = np.matmul(term, X) / k
-        E += term
+        for i, t in enumerate(th):
+            E[i] += term * t**k
     for _ in range(sq):
         E = np.matmul(E, E)
     return E * scale[:, None] * (1.0 / scale)[None, :]       # S E S^-1
@@ -577,7 +591,10 @@ class Propagator:
             A = cast(_ExpCache, self._E)(h)              # a static F has its cache
         else:
             F = model.F_nav_many(mid)
-            A = expm_batch(F * h[:, None, None])
+            # A = e^{F h} and, at the nodes of the varying sub-intervals,
+            # e^{F (h - s_j)} = e^{F h (1 - u_j)}: one series for all
+            Es = expm_scaled(F * h[:, None, None], np.concatenate([[1.0], 1.0 - self.u]))
+            A = Es[0]
         D = np.exp(-model.decay[None, :] * h[:, None])
         N = np.zeros((K, self.nn, m))
         ic, iv = np.flatnonzero(const), np.flatnonzero(~const)
@@ -594,7 +611,8 @@ class Propagator:
             tn = a[iv, None] + s
             kin_v = model.kinematics(tn.ravel())
             Bv = model.B(tn.ravel(), kin_v).reshape(len(iv), len(u), self.nn, m)
-            Ev = self._expF(Fv, h[iv, None] - s)            # (Kv, q, nn, nn)
+            Ev = self._expF(Fv, h[iv, None] - s) if self._static_F is not None \
+                else np.swapaxes(Es[1:, iv], 0, 1)              # (Kv, q, nn, nn)
             decay_s = np.exp(-model.decay[None, None, :] * s[:, :, None])   # (Kv, q, m)
             wts = h[iv, None] * wq[None, :]
             Bw = Bv * (decay_s * wts[:, :, None])[:, :, None, :]
@@ -967,14 +985,16 @@ def _lobatto_cycles(K: int, degree: int) -> NDArray[np.int64]:
     return np.unique(np.round(x).astype(np.int64))
 
 
-def _lagrange(nodes: NDArray[np.int64], k: float) -> FloatArray:
-    """Weights of the Lagrange interpolant through ``nodes`` at ``k``."""
+def _lagrange(nodes: NDArray[np.int64], k: ArrayLike) -> FloatArray:
+    """Weights of the Lagrange interpolant through ``nodes`` at ``k`` (scalar
+    or (n,)): (len(nodes),) or (n, len(nodes))."""
     x = nodes.astype(float)
-    w = np.ones(len(x))
+    kk = np.asarray(k, dtype=float)
+    w = np.ones(kk.shape + (len(x),))
     for i in range(len(x)):
         for j in range(len(x)):
             if j != i:
-                w[i] *= (k - x[j]) / (x[i] - x[j])
+                w[..., i] *= (kk - x[j]) / (x[i] - x[j])
     return w
 
 
@@ -1056,13 +1076,13 @@ def _run_cyclic(prop: Propagator, times: FloatArray, X: FloatArray, covs: list[F
     j_of = np.searchsorted(offsets, tau - tol)             # checkpoint c is the end of segment j_of - 1
     if 0.0 in out_index:
         sink(out_index[0.0], X, covs)
-    pending = [(int(n), int(j), float(t)) for t, n, j, hd in zip(cps, n_cyc, j_of, head) if hd]
+    pending = [(n, j, t) for t, n, j, hd in zip(cps.tolist(), n_cyc.tolist(), j_of.tolist(), head.tolist()) if hd]
     p_i = 0
+    weights = _lagrange(nodes, np.arange(K))
     for k in range(K):
         maps = cache.get(k)
         if maps is None:
-            w = _lagrange(nodes, k)
-            maps = [interp(st, w) for st in table]
+            maps = [interp(st, weights[k]) for st in table]
         for j in range(J):
             X, covs = apply(maps[j], X, covs)
             while p_i < len(pending) and pending[p_i][0] == k and pending[p_i][1] == j + 1:
@@ -1242,19 +1262,26 @@ def propagate_scenario(scenario: Scenario, times: ArrayLike | None = None, covar
     H_static = model.output_map(0.0) if model.trajectory.static else None
     block: dict[str, Any] = {"lo": 0, "H": np.zeros((0, 9, N))}
 
-    def H_at(i: int) -> FloatArray:
+    def width(H: FloatArray) -> int:
+        """Columns up to the last one H uses (the navigation block)."""
+        nz = np.flatnonzero(np.any(H.reshape(-1, N) != 0.0, axis=0))
+        return int(nz[-1]) + 1 if len(nz) else 1
+
+    def H_at(i: int) -> tuple[FloatArray, int]:
         if H_static is not None:
-            return H_static
+            return H_static, width(H_static)
         if not 0 <= i - block["lo"] < len(block["H"]):     # the maps of the next outputs, at once
             block["lo"], block["H"] = i, model.output_maps(times[i:i + 512])
-        return cast(FloatArray, block["H"][i - block["lo"]])
+            block["k"] = width(block["H"])
+        return cast(FloatArray, block["H"][i - block["lo"]]), int(block["k"])
 
     def outputs(i: int, X: FloatArray, covs: list[FloatArray]) -> None:
-        H = H_at(i)
+        H, k = H_at(i)
+        H = H[:, :k]                      # its zero columns cost nothing
         x[i] = X[:len(x_states), 0]
-        y[i] = H @ X[:, 0]
+        y[i] = H @ X[:k, 0]
         if covariance:
-            HP = H @ covs[0]
+            HP = H @ covs[0][:k, :k]
             cast(FloatArray, y_var)[i] = np.sum(HP * H, axis=1)
             cast(FloatArray, y_cov)[i] = HP[0] @ H[1]
             if P is not None:
