@@ -659,17 +659,21 @@ class ErrorModel:
             w = w + self.vehicle.attitude(t)[1]
         return w
 
-    def B(self, t: ArrayLike, kin: Kinematics | None = None, imus: bool = True) -> FloatArray:
+    def B(self, t: ArrayLike, kin: Kinematics | None = None, imus: bool = True,
+          constants: bool = True) -> FloatArray:
         """Sensor-to-navigation input matrix at times ``t``, (n, n_nav, n_sensor).
 
         ``imus=False`` leaves the IMU columns zero (and skips the IMU
-        kinematics): the log's columns alone, for callers that need no more."""
+        kinematics): the log's columns alone, for callers that need no more.
+        ``constants=False`` leaves the columns of the log's constant errors
+        and of the lever arms zero (callers that need only the states driven
+        by noise)."""
         nn = self.n_nav
         if not imus:
             t = np.atleast_1d(np.asarray(t, dtype=float))
             out = np.zeros((len(t), nn, self.n_sensor))
             if self.log is not None:
-                self._log_inputs(t, out)
+                self._log_inputs(t, out, constants)
             return self._finish_B(out)
         C_np, w_ip, f_p, w = self.kinematics(t) if kin is None else kin
         n = C_np.shape[1]
@@ -683,7 +687,7 @@ class ErrorModel:
                 gm = lay[sensor + "_gm"]
                 if gm is not None:
                     out[:, rows, gm.start - nn:gm.stop - nn] = sign * wk * C_np[k]
-        if self.lever_layout:
+        if self.lever_layout and constants:
             tt = np.atleast_1d(np.asarray(t, dtype=float))
             C_nb = self._vehicle_C_nb(tt)
             w_ie, w_en, _ = self.trajectory.rates(tt)
@@ -693,7 +697,7 @@ class ErrorModel:
             for k, sl in enumerate(self.lever_layout):
                 out[:, DV, sl.start - nn:sl.stop - nn] = w[:, k][:, None, None] * CL
         if self.log is not None:
-            self._log_inputs(np.atleast_1d(np.asarray(t, dtype=float)), out)
+            self._log_inputs(np.atleast_1d(np.asarray(t, dtype=float)), out, constants)
         return self._finish_B(out)
 
     def _finish_B(self, out: FloatArray) -> FloatArray:
@@ -733,12 +737,18 @@ class ErrorModel:
         nn = self.n_nav
         return np.array([i - nn for i, name in enumerate(self.states) if name.startswith("log.")], dtype=int)
 
-    def _log_inputs(self, t: FloatArray, out: FloatArray) -> None:
+    def _log_inputs(self, t: FloatArray, out: FloatArray, constants: bool = True) -> None:
         """Columns of the log states in ``out`` (in place): ``G L`` with ``L``
-        of the module docstring."""
+        of the module docstring (with ``constants=False`` the sea current's
+        alone)."""
         nn = self.n_nav
         G, ext = self._log_gain(t)
         if not np.any(ext):
+            return
+        cur = self.log_layout["current"]
+        if not constants:
+            if cur is not None:
+                out[:, :N_NAV, cur.start - nn:cur.stop - nn] -= G[:, :, 0:2]
             return
         C_nb = self._vehicle_C_nb(t)
         v = self.trajectory.v_n
@@ -752,7 +762,6 @@ class ErrorModel:
         L[:, :, 4:7] = C_nb
         c = cast(slice, self.log_layout["constants"])
         out[:, :N_NAV, c.start - nn:c.stop - nn] += np.matmul(G, L)
-        cur = self.log_layout["current"]
         if cur is not None:
             out[:, :N_NAV, cur.start - nn:cur.stop - nn] -= G[:, :, 0:2]
         if self.lever_log is not None:

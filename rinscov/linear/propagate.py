@@ -659,8 +659,14 @@ class Propagator:
         if len(iv):
             tv = (a[iv, None, None] + r[iv]).ravel()     # absolute times of the nested nodes
             log_only = bool(np.all(np.isin(cols, model.log_columns)))     # e.g. the sea current alone
-            BS[iv] = model.B(tv, imus=not log_only)[..., cols].reshape(len(iv), nq, nq, self.nn, len(cols))
-        E = self._expF(F, h[:, None, None] - r)                       # (K, q, q, nn, nn)
+            # only noise-driven states: no log constants, no lever arms
+            BS[iv] = model.B(tv, imus=not log_only, constants=False)[..., cols].reshape(
+                len(iv), nq, nq, self.nn, len(cols))
+        if self._static_F is not None:
+            E = self._expF(F, h[:, None, None] - r)                   # (K, q, q, nn, nn)
+        else:   # h - r = h (1 - u_j)(1 - u_l): one series for all nodes
+            th = ((1.0 - u)[:, None] * (1.0 - u)[None, :]).ravel()
+            E = np.moveaxis(expm_scaled(F * h[:, None, None], th), 0, 1).reshape(K, nq, nq, self.nn, self.nn)
         EB = np.matmul(E, BS) * wr[..., None, None]                   # (K, q, q, 9, |cols|)
         return dict(cols=cols, s=s, r=r, EB=EB)
 
@@ -786,7 +792,8 @@ def _checkpoints(times: Iterable[float], updates: Iterable[UpdateEvent]) -> Floa
 def run(model: ErrorModel, times: ArrayLike, X0: ArrayLike, covs0: Sequence[ArrayLike], method: str = "auto",
         step: float | None = None, quad_nodes: int = 4, groups: Iterable[Iterable[NoiseSource]] | None = None,
         updates: Iterable[UpdateEvent] = (),
-        progress: Progress | None = None, sink: Sink | None = None) -> tuple[FloatArray, list[FloatArray], str]:
+        progress: Progress | None = None, sink: Sink | None = None,
+        info: dict[str, Any] | None = None) -> tuple[FloatArray, list[FloatArray], str]:
     """Propagate deterministic columns ``X0`` (N, c) and covariances
     ``covs0`` (one per noise group) to the sorted ``times`` (s, >= 0).
 
@@ -813,6 +820,9 @@ def run(model: ErrorModel, times: ArrayLike, X0: ArrayLike, covs0: Sequence[Arra
         covariances there (arrays the propagation goes on to overwrite: copy
         what is kept).  With a sink nothing is stacked, so memory does not
         grow with the number of output times.
+    info : dict or None
+        Filled with what the moving fast path did, when it ran (its cycle,
+        windows with their degree and checked interpolation error).
 
     Returns
     -------
@@ -853,7 +863,10 @@ def run(model: ErrorModel, times: ArrayLike, X0: ArrayLike, covs0: Sequence[Arra
         _run_steps(prop, times, X, covs, updates, progress, out)
     elif model.periodic:
         _run_fast(prop, times, X, covs, updates, progress, out)
-    elif not _run_cyclic(prop, times, X, covs, updates, progress, out):
+    elif (done := _run_cyclic(prop, times, X, covs, updates, progress, out)) is not None:
+        if info is not None:
+            info.update(done)
+    else:
         if method == "fast":
             raise PropagationError("the moving fast path does not apply: too few cycles of "
                                    f"{model.cycle:g} s in the run, or the cycle maps vary too fast to interpolate")
@@ -978,6 +991,25 @@ CYCLIC_TOL = 1e-12
 that is not a node) the moving fast path accepts."""
 
 
+CYCLIC_MIN_WINDOW = 15
+"""Fewest cycles in a window the moving fast path interpolates (below, 1.5x
+is not gained over stepping them)."""
+
+
+@dataclass
+class Window:
+    """Cycles ``[lo, hi)`` of the moving fast path: their maps interpolated
+    through the stepped cycles ``nodes`` (``table``: per segment, the nodes'
+    maps as rows, and D) at ``degree`` with the checked ``error``, or, with
+    ``nodes`` None, stepped one by one."""
+    lo: int
+    hi: int
+    nodes: NDArray[np.int64] | None
+    table: list[tuple[FloatArray, FloatArray]]
+    degree: int
+    error: float
+
+
 def _lobatto_cycles(K: int, degree: int) -> NDArray[np.int64]:
     """``degree + 1`` distinct cycle indices in ``[0, K - 1]`` near the
     Chebyshev-Lobatto points (both ends included)."""
@@ -999,9 +1031,10 @@ def _lagrange(nodes: NDArray[np.int64], k: ArrayLike) -> FloatArray:
 
 
 def _run_cyclic(prop: Propagator, times: FloatArray, X: FloatArray, covs: list[FloatArray],
-                updates: Sequence[UpdateEvent], progress: Progress | None, sink: Sink) -> bool:
-    """The moving fast path (see the module docstring); False, with nothing
-    propagated, where it does not apply."""
+                updates: Sequence[UpdateEvent], progress: Progress | None, sink: Sink) -> dict[str, Any] | None:
+    """The moving fast path (see the module docstring): what it did (cycle,
+    windows with their degree and checked error, cycles stepped), or None,
+    with nothing propagated, where it gains less than 1.5x."""
     model = prop.model
     T = cast(float, model.cycle)
     cps = _checkpoints(times, updates)
@@ -1042,31 +1075,45 @@ def _run_cyclic(prop: Propagator, times: FloatArray, X: FloatArray, covs: list[F
         return float(np.max(np.abs(a - b))) / scale if scale > 0 else float(np.max(np.abs(a)))
 
     cache: dict[int, list[Transition]] = {}
-    nodes = np.zeros(0, dtype=np.int64)
-    table: list[tuple[FloatArray, FloatArray]] = []
-    accepted = None
-    for degree in CYCLIC_DEGREES:
-        if 2 * K < 3 * (degree + 2):         # less than 1.5x gain over stepping every cycle
-            break
-        nodes = _lobatto_cycles(K, degree)
-        gaps = [i for i in range(len(nodes) - 1, 0, -1) if nodes[i] - nodes[i - 1] >= 2]
-        if not gaps:
-            break
-        check = int((nodes[gaps[0] - 1] + nodes[gaps[0]]) // 2)     # not a node, near the end
-        need = [int(k) for k in nodes if int(k) not in cache] + ([check] if check not in cache else [])
-        for c, k in enumerate(need):
-            cache[k] = cycle_maps(k)
-            if progress is not None:
-                progress(0.5 * (c + 1) / len(need), 1.0)
-        table = stacked([cache[int(k)] for k in nodes])
-        w = _lagrange(nodes, check)
-        err = max(max(rel(m.A, e.A), rel(m.N, e.N), *(rel(q, qe) for q, qe in zip(m.Q, e.Q)))
-                  for m, e in zip((interp(st, w) for st in table), cache[check]))
-        if err <= CYCLIC_TOL:
-            accepted = (degree, err)
-            break
-    if accepted is None:
-        return False
+
+    def exact(ks: Sequence[int]) -> None:
+        for k in ks:
+            if k not in cache:
+                cache[k] = cycle_maps(k)
+                if progress is not None:
+                    progress(min(0.5, 0.5 * len(cache) / max(K / 3.0, 1.0)), 1.0)
+
+    def fit(lo: int, hi: int) -> list[Window]:
+        """Windows covering cycles [lo, hi): interpolated where the check
+        passes, halved where it does not, stepped cycle by cycle when small."""
+        n = hi - lo
+        for degree in CYCLIC_DEGREES:
+            if 2 * n < 3 * (degree + 2):         # less than 1.5x gain over stepping every cycle
+                break
+            nodes = lo + _lobatto_cycles(n, degree)
+            gaps = [i for i in range(len(nodes) - 1, 0, -1) if nodes[i] - nodes[i - 1] >= 2]
+            if not gaps:
+                break
+            check = int((nodes[gaps[0] - 1] + nodes[gaps[0]]) // 2)     # not a node, near the end
+            exact([int(k) for k in nodes] + [check])
+            table = stacked([cache[int(k)] for k in nodes])
+            w = _lagrange(nodes, check)
+            err = max(max(rel(a.A, e.A), rel(a.N, e.N), *(rel(q, qe) for q, qe in zip(a.Q, e.Q)))
+                      for a, e in zip((interp(st, w) for st in table), cache[check]))
+            if err <= CYCLIC_TOL:
+                return [Window(lo, hi, nodes, table, degree, err)]
+        if n >= 2 * CYCLIC_MIN_WINDOW:
+            return fit(lo, lo + n // 2) + fit(lo + n // 2, hi)
+        return [Window(lo, hi, None, [], 0, 0.0)]
+
+    if K < CYCLIC_MIN_WINDOW:
+        return None
+    windows = fit(0, K)
+    stepped = len(cache) + sum(w.hi - w.lo for w in windows if w.nodes is None)
+    if 3 * stepped > 2 * K:                  # less than 1.5x gain: the step path instead
+        return None
+    info = {"cycle_s": T, "cycles": K, "stepped_cycles": stepped,
+            "windows": [(w.lo, w.hi, w.degree, w.error) for w in windows]}
 
     def apply(tr: Transition, X: FloatArray, covs: list[FloatArray]) -> tuple[FloatArray, list[FloatArray]]:
         X = _apply_det(tr.A, tr.N, tr.D, X) if X.shape[1] else X
@@ -1077,12 +1124,10 @@ def _run_cyclic(prop: Propagator, times: FloatArray, X: FloatArray, covs: list[F
     if 0.0 in out_index:
         sink(out_index[0.0], X, covs)
     pending = [(n, j, t) for t, n, j, hd in zip(cps.tolist(), n_cyc.tolist(), j_of.tolist(), head.tolist()) if hd]
-    p_i = 0
-    weights = _lagrange(nodes, np.arange(K))
-    for k in range(K):
-        maps = cache.get(k)
-        if maps is None:
-            maps = [interp(st, weights[k]) for st in table]
+    state: dict[str, Any] = {"X": X, "covs": covs, "p": 0}
+
+    def one_cycle(k: int, maps: Sequence[Transition]) -> None:
+        X, covs, p_i = state["X"], state["covs"], state["p"]
         for j in range(J):
             X, covs = apply(maps[j], X, covs)
             while p_i < len(pending) and pending[p_i][0] == k and pending[p_i][1] == j + 1:
@@ -1092,11 +1137,22 @@ def _run_cyclic(prop: Propagator, times: FloatArray, X: FloatArray, covs: list[F
                 if t in out_index:
                     sink(out_index[t], X, covs)
                 p_i += 1
+        state.update(X=X, covs=covs, p=p_i)
         if progress is not None:
             progress(0.5 + 0.5 * (k + 1) / K, 1.0)
+
+    for win in windows:
+        if win.nodes is None:
+            exact(range(win.lo, win.hi))
+        weights = _lagrange(win.nodes, np.arange(win.lo, win.hi)) if win.nodes is not None else None
+        for k in range(win.lo, win.hi):
+            maps = cache.pop(k, None)
+            if maps is None:
+                maps = [interp(st, cast(FloatArray, weights)[k - win.lo]) for st in win.table]
+            one_cycle(k, maps)
     if cps[-1] > K * T + tol:
-        _run_steps(prop, times, X, covs, updates, None, sink, t_start=K * T)
-    return True
+        _run_steps(prop, times, state["X"], state["covs"], updates, None, sink, t_start=K * T)
+    return info
 
 
 # ============================================================== results
@@ -1288,11 +1344,13 @@ def propagate_scenario(scenario: Scenario, times: ArrayLike | None = None, covar
                 P[i] = covs[0]
             if i in slot:
                 cast(FloatArray, P_kept)[slot[i]] = covs[0]
+    info: dict[str, Any] = {}
     _, _, used = run(model, times, x0, covs0, method=method, step=step, quad_nodes=quad_nodes,
-                     groups=groups, updates=updates, progress=progress, sink=outputs)
+                     groups=groups, updates=updates, progress=progress, sink=outputs, info=info)
     return PropagationResult(scenario=scenario.name, formulation=formulation, states=model.states,
                              time=times, x=x, P=P, outputs=OUTPUTS, y=y, y_var=y_var, method=used,
                              meta={"step_s": float(step or scenario.step), "quad_nodes": quad_nodes,
                                    "vertical": scenario.vertical.mode,
-                                   "latitude_deg": math.degrees(scenario.latitude)},
+                                   "latitude_deg": math.degrees(scenario.latitude),
+                                   **({"moving_fast_path": info} if info else {})},
                              y_cov_EN=y_cov, P_times=kept_t, P_kept=P_kept, x_states=x_states)
