@@ -96,9 +96,16 @@ def _bytes(n: float) -> str:
     return f"{n:.3g} EiB"
 
 
-def _n_states(sc: Scenario) -> int:
+def _model(sc: Scenario) -> tuple[int, float | None]:
+    """States of the scenario's error model, and its cycle (the moving fast path's), s, or None."""
     from .linear.errormodel import ErrorModel
-    return ErrorModel(sc).n
+    m = ErrorModel(sc)
+    return m.n, m.cycle
+
+
+MOVING_CYCLES = 10
+"""Cycles the moving fast path steps (nine nodes and a check,
+:mod:`rinscov.linear.propagate`)."""
 
 
 def linear_work(sc: Scenario, n_outputs: int | None = None, covariance: bool = True, runs: int = 1,
@@ -121,7 +128,7 @@ def linear_work(sc: Scenario, n_outputs: int | None = None, covariance: bool = T
     what : str
         Name of the run, for the message.
     """
-    n = _n_states(sc)
+    n, cycle = _model(sc)
     dt = sc.output_step or 60.0
     outs = float(n_outputs) if n_outputs is not None else math.floor(sc.duration / dt + 1e-9) + 2.0
     all_steps = sc.duration / sc.step
@@ -129,6 +136,10 @@ def linear_work(sc: Scenario, n_outputs: int | None = None, covariance: bool = T
     if periodic:
         steps = min(all_steps, cast(float, sc.period) / sc.step) + outs      # periodic: a period is given
         how = f"fast path: one {sc.period:g} s cycle at {sc.step:g} s and {outs:.3g} output times"
+    elif cycle is not None and sc.duration >= 1.5 * MOVING_CYCLES * cycle:
+        steps = MOVING_CYCLES * cycle / sc.step + outs
+        how = (f"moving fast path: {MOVING_CYCLES} cycles of {cycle:g} s at {sc.step:g} s and "
+               f"{outs:.3g} output times")
     else:
         steps = all_steps + outs
         how = f"step by step: {sc.duration:g} s at {sc.step:g} s = {all_steps:.3g} steps"

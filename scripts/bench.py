@@ -1,7 +1,7 @@
 """All benchmarks: the linear model's fast path and the truth simulator.
 
 Prints throughput and ratios; compare ratios within one run (the machine is
-noisy).  ``python scripts/bench.py [linear|truth|marine|startup|memory]``.
+noisy).  ``python scripts/bench.py [linear|moving|truth|marine|startup|memory]``.
 """
 import os
 import sys
@@ -10,10 +10,13 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 
 def main(argv=None):
-    which = (argv if argv is not None else sys.argv[1:]) or ["linear", "truth", "marine", "startup", "memory"]
+    which = (argv if argv is not None else sys.argv[1:]) or ["linear", "moving", "truth", "marine", "startup", "memory"]
     if "linear" in which:
         import bench_linear
         bench_linear.main([])
+    if "moving" in which:
+        import bench_moving
+        bench_moving.main(["--memory"])
     if "truth" in which:
         import bench_truth
         bench_truth.main([])

@@ -4,12 +4,14 @@ The joint ship of ``models/scenarios/ship_joint_undamped.toml`` (69 states,
 15 kn on 045 deg with roll, pitch and yaw, 1 s steps) over 72 h on its 60 s
 output grid, deterministic + covariance:
 
-* CPU time of the moving fast path (median of ``--repeats``) and of the
+* CPU time of the moving fast path (median of ``--repeats``, each with no
+  cycle maps kept from an earlier run; and once with them) and of the
   exact step path (once), their ratio, and their largest difference per
   output group (position, velocity, attitude and their variances), relative
   to the group's largest value over the run;
 * ``rinscov kalman``'s analysis of that ship with position fixes (10 m)
-  every 6 h (CPU, the fast path);
+  every 6 h (CPU, the fast path; the unaided comparison run reuses the
+  aided run's cycle maps);
 * the other built-in moving scenarios on the fast path (CPU);
 * with ``--memory``: 30 days of the joint ship (on 080 deg), CPU and traced
   peak memory.
@@ -31,6 +33,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
 
 from rinscov.io import load  # noqa: E402
+from rinscov.linear import propagate  # noqa: E402
 from rinscov.linear.kalman import kalman_scenario  # noqa: E402
 from rinscov.linear.propagate import propagate_scenario  # noqa: E402
 from rinscov.scenario import Aiding, Measurement  # noqa: E402
@@ -41,7 +44,10 @@ OTHERS = ("ship_joint_internal", "ship_joint_em_log", "ship_joint_lever_arms", "
 GROUPS = {"position": slice(0, 3), "velocity": slice(3, 6), "attitude": slice(6, 9)}
 
 
-def _cpu(fn):
+def _cpu(fn, cold=True):
+    """CPU time of ``fn()``; ``cold``: with no cycle maps kept from an earlier run."""
+    if cold:
+        propagate._CYCLE_MAPS.clear()
     t0 = time.process_time()
     out = fn()
     return time.process_time() - t0, out
@@ -68,9 +74,11 @@ def main(argv=None):
     runs = [_cpu(lambda: propagate_scenario(sc, keep_covariance=False)) for _ in range(a.repeats)]
     fast_cpu = statistics.median(c for c, _ in runs)
     fast = runs[0][1]
+    warm_cpu = _cpu(lambda: propagate_scenario(sc, keep_covariance=False), cold=False)[0]
     print(f"moving joint ship, {len(sc.imus)} IMUs, {len(fast.states)} states, 72 h, 1 s steps, "
           f"60 s output grid ({len(fast.time)} outputs), deterministic + covariance")
-    print(f"  fast path ({fast.method})    CPU {fast_cpu:7.3f} s  (median of {a.repeats})")
+    print(f"  fast path ({fast.method})    CPU {fast_cpu:7.3f} s  (median of {a.repeats}; "
+          f"{warm_cpu:.3f} s with the cycle maps of an earlier run of the same model)")
     if not a.skip_steps:
         steps_cpu, steps = _cpu(lambda: propagate_scenario(sc, method="steps", keep_covariance=False))
         print(f"  step path              CPU {steps_cpu:7.3f} s")

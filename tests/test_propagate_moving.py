@@ -115,3 +115,21 @@ def test_when_the_path_does_not_apply(monkeypatch):
         propagate_scenario(sc, times=short, method="fast")
     monkeypatch.setattr(propagate, "CYCLIC_TOL", 0.0)      # no interpolant passes the check
     assert propagate_scenario(sc, times=TIMES, covariance=False).method == "steps"
+
+
+def test_cycle_maps_kept_for_the_same_model():
+    """A second run of the same model (a Kalman analysis's unaided run)
+    reuses the fitted cycle maps: the same numbers bit for bit, and a changed
+    noise density is a different model (no reuse)."""
+    propagate._CYCLE_MAPS.clear()
+    sc = ship("ship_joint_undamped")
+    first = propagate_scenario(sc, times=TIMES, method="fast")
+    assert len(propagate._CYCLE_MAPS) == 1
+    again = propagate_scenario(sc, times=TIMES, method="fast")
+    assert len(propagate._CYCLE_MAPS) == 1
+    assert np.array_equal(first.x, again.x) and np.array_equal(first.P, again.P)
+    imu = sc.imus[0]
+    louder = replace(sc, imus=(replace(imu, gyro=replace(imu.gyro, white=2.0 * imu.gyro.white)),) + sc.imus[1:])
+    other = propagate_scenario(louder, times=TIMES, method="fast")
+    assert len(propagate._CYCLE_MAPS) == 2
+    assert other.P[-1, 0, 0] > first.P[-1, 0, 0]

@@ -735,7 +735,7 @@ def kalman_scenario(scenario: Scenario, aiding: Aiding | None = None, times: Arr
     t = _times_for(sc, times)
     schedule = update_schedule(aiding, float(min(sc.duration, t[-1])))
     kw: dict[str, Any] = dict(formulation=formulation, method=method, step=step, quad_nodes=quad_nodes,
-                              progress=progress)
+                              progress=progress, keep_covariance=False)     # the output variances are used
     truth = ErrorModel(sc, formulation)
     fm = aiding.filter
     var_f = flog = None

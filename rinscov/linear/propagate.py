@@ -47,8 +47,12 @@ computed step by step on a few cycles near the Chebyshev-Lobatto points of
 other cycle (Lagrange), and applied cycle after cycle.  One more cycle, half
 way between the last two nodes that are not neighbours (near the end, where
 the interpolant is worst), is stepped and compared: the path is used only when every interpolated map there is
-within :data:`CYCLIC_TOL` (1e-12) of the stepped one (else degree 12, else
-the step path).  The part after the last whole cycle is stepped.  Cost:
+within :data:`CYCLIC_TOL` (1e-12) of the stepped one; else degree 12; else
+the run is cut into two windows, each fitted the same way, down to windows
+of :data:`CYCLIC_MIN_WINDOW` cycles that are stepped (a long run whose
+latitude changes by tens of degrees: 30 days at 15 kn on 080 deg takes two
+windows).  Where less than 1.5x would be gained, the step path runs
+instead.  The part after the last whole cycle is stepped.  Cost:
 about ten cycles of stepping and one small product per output, instead of
 every step.  (On the joint ship over 72 h, 432 cycles, the interpolation
 error is ~4e-12 at degree 6 and ~1e-14 at degree 8, round-off of the
@@ -60,11 +64,14 @@ Measurement updates
 propagation stops, calls ``event.apply(t, x, P)`` and continues with the
 ``(x, P)`` it returns (a Kalman update, a reset).  Both paths honour them.
 """
+import hashlib
 import json
 import math
 import os
+import pickle
+from collections import OrderedDict
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, TypeAlias, cast
 
 import numba
@@ -1010,6 +1017,28 @@ class Window:
     error: float
 
 
+CYCLE_MAPS_KEPT = 4
+"""Moving fast path fits kept per process (a Kalman analysis propagates the
+same model aided and unaided: the second run steps no cycle)."""
+_CYCLE_MAPS: "OrderedDict[str, tuple[list[Window], dict[int, list[Transition]]]]" = OrderedDict()
+
+
+def _cycle_key(prop: Propagator, T: float, K: int, offsets: FloatArray) -> str | None:
+    """What the cycle maps depend on: the scenario but its aiding (which
+    changes the model only through its states, in the key too), the
+    formulation, the discretisation, the noise groups, the cycles and
+    offsets, the fitting settings; None where the scenario cannot be
+    serialised (no caching)."""
+    model = prop.model
+    try:
+        blob = pickle.dumps((replace(model.scenario, aiding=None), model.formulation, model.states, prop.step,
+                             prop.u.tolist(), [[src.name for src in g] for g in prop.groups], T, K,
+                             offsets.tolist(), CYCLIC_DEGREES, CYCLIC_TOL, CYCLIC_MIN_WINDOW), protocol=4)
+    except (pickle.PicklingError, TypeError, AttributeError):
+        return None
+    return hashlib.sha256(blob).hexdigest()
+
+
 def _lobatto_cycles(K: int, degree: int) -> NDArray[np.int64]:
     """``degree + 1`` distinct cycle indices in ``[0, K - 1]`` near the
     Chebyshev-Lobatto points (both ends included)."""
@@ -1108,7 +1137,16 @@ def _run_cyclic(prop: Propagator, times: FloatArray, X: FloatArray, covs: list[F
 
     if K < CYCLIC_MIN_WINDOW:
         return None
-    windows = fit(0, K)
+    key = _cycle_key(prop, T, K, offsets)
+    if key is not None and key in _CYCLE_MAPS:
+        windows, cache = _CYCLE_MAPS[key]
+        _CYCLE_MAPS.move_to_end(key)
+    else:
+        windows = fit(0, K)
+        if key is not None:
+            _CYCLE_MAPS[key] = (windows, cache)
+            while len(_CYCLE_MAPS) > CYCLE_MAPS_KEPT:
+                _CYCLE_MAPS.popitem(last=False)
     stepped = len(cache) + sum(w.hi - w.lo for w in windows if w.nodes is None)
     if 3 * stepped > 2 * K:                  # less than 1.5x gain: the step path instead
         return None
@@ -1146,7 +1184,7 @@ def _run_cyclic(prop: Propagator, times: FloatArray, X: FloatArray, covs: list[F
             exact(range(win.lo, win.hi))
         weights = _lagrange(win.nodes, np.arange(win.lo, win.hi)) if win.nodes is not None else None
         for k in range(win.lo, win.hi):
-            maps = cache.pop(k, None)
+            maps = cache.get(k)
             if maps is None:
                 maps = [interp(st, cast(FloatArray, weights)[k - win.lo]) for st in win.table]
             one_cycle(k, maps)
