@@ -245,6 +245,52 @@ def _compose_steps(A: FloatArray, N: FloatArray, D: FloatArray, A_acc: FloatArra
             D_acc[j] *= D[k, j]
 
 
+@numba.njit(cache=True)
+def _apply_cov_q(A: FloatArray, N: FloatArray, D: FloatArray, P: FloatArray,
+                 Q: FloatArray) -> FloatArray:   # pragma: no cover
+    """``Phi P Phi^T + Q`` for ``Phi = [[A, N], [0, diag(D)]]``, P and Q full
+    symmetric (N, N); both triangles written, so the result is exactly
+    symmetric."""
+    nn = A.shape[0]
+    n = P.shape[0]
+    m = n - nn
+    U = np.empty((nn, nn))
+    V = np.empty((nn, m))
+    out = np.empty((n, n))
+    for i in range(nn):
+        for j in range(nn):
+            s = 0.0
+            for l in range(nn):
+                s += A[i, l] * P[l, j]
+            for l in range(m):
+                s += N[i, l] * P[nn + l, j]
+            U[i, j] = s
+        for j in range(m):
+            s = 0.0
+            for l in range(nn):
+                s += A[i, l] * P[l, nn + j]
+            for l in range(m):
+                s += N[i, l] * P[nn + l, nn + j]
+            V[i, j] = s
+    for i in range(nn):
+        for j in range(i, nn):
+            s = Q[i, j]
+            for l in range(nn):
+                s += U[i, l] * A[j, l]
+            for l in range(m):
+                s += V[i, l] * N[j, l]
+            out[i, j] = s
+            out[j, i] = s
+        for j in range(m):
+            v = V[i, j] * D[j] + Q[i, nn + j]
+            out[i, nn + j] = v
+            out[nn + j, i] = v
+    for i in range(m):
+        for j in range(m):
+            out[nn + i, nn + j] = D[i] * P[nn + i, nn + j] * D[j] + Q[nn + i, nn + j]
+    return out
+
+
 # ============================================================ block transitions
 @dataclass
 class Transition:
@@ -266,21 +312,6 @@ class Transition:
         return P
 
 
-def _apply_cov(A: FloatArray, N: FloatArray, D: FloatArray, P: FloatArray) -> FloatArray:
-    """``Phi P Phi^T`` for the block Phi, P full symmetric."""
-    nn = len(A)
-    Pn, Pc, Ps = P[:nn, :nn], P[:nn, nn:], P[nn:, nn:]
-    U = A @ Pn + N @ Pc.T
-    V = A @ Pc + N @ Ps
-    out = np.empty_like(P)
-    Pn2 = U @ A.T + V @ N.T
-    out[:nn, :nn] = 0.5 * (Pn2 + Pn2.T)
-    out[:nn, nn:] = V * D
-    out[nn:, :nn] = out[:nn, nn:].T
-    out[nn:, nn:] = (D[:, None] * Ps) * D[None, :]
-    return out
-
-
 def _apply_det(A: FloatArray, N: FloatArray, D: FloatArray, X: FloatArray) -> FloatArray:
     out = np.empty_like(X)
     nn = len(A)
@@ -294,7 +325,7 @@ def compose(first: Transition, second: Transition) -> Transition:
     A = second.A @ first.A
     N = second.A @ first.N + second.N * first.D[None, :]
     D = second.D * first.D
-    Q = [_apply_cov(second.A, second.N, second.D, q1) + q2 for q1, q2 in zip(first.Q, second.Q)]
+    Q = [_apply_cov_q(second.A, second.N, second.D, q1, q2) for q1, q2 in zip(first.Q, second.Q)]
     return Transition(A, N, D, Q)
 
 
@@ -963,7 +994,7 @@ def _run_fast(prop: Propagator, times: FloatArray, X: FloatArray, covs: list[Flo
 
     def apply(tr: Transition, X: FloatArray, covs: list[FloatArray]) -> tuple[FloatArray, list[FloatArray]]:
         X = _apply_det(tr.A, tr.N, tr.D, X) if X.shape[1] else X
-        covs = [_apply_cov(tr.A, tr.N, tr.D, P) + q for P, q in zip(covs, tr.Q)]
+        covs = [_apply_cov_q(tr.A, tr.N, tr.D, P, q) for P, q in zip(covs, tr.Q)]
         return X, covs
 
     out_index = {float(t): i for i, t in enumerate(times)}
@@ -1155,7 +1186,7 @@ def _run_cyclic(prop: Propagator, times: FloatArray, X: FloatArray, covs: list[F
 
     def apply(tr: Transition, X: FloatArray, covs: list[FloatArray]) -> tuple[FloatArray, list[FloatArray]]:
         X = _apply_det(tr.A, tr.N, tr.D, X) if X.shape[1] else X
-        covs = [_apply_cov(tr.A, tr.N, tr.D, P) + q for P, q in zip(covs, tr.Q)]
+        covs = [_apply_cov_q(tr.A, tr.N, tr.D, P, q) for P, q in zip(covs, tr.Q)]
         return X, covs
 
     j_of = np.searchsorted(offsets, tau - tol)             # checkpoint c is the end of segment j_of - 1
@@ -1361,9 +1392,11 @@ def propagate_scenario(scenario: Scenario, times: ArrayLike | None = None, covar
         nz = np.flatnonzero(np.any(H.reshape(-1, N) != 0.0, axis=0))
         return int(nz[-1]) + 1 if len(nz) else 1
 
+    k_static = width(H_static) if H_static is not None else 0
+
     def H_at(i: int) -> tuple[FloatArray, int]:
         if H_static is not None:
-            return H_static, width(H_static)
+            return H_static, k_static
         if not 0 <= i - block["lo"] < len(block["H"]):     # the maps of the next outputs, at once
             block["lo"], block["H"] = i, model.output_maps(times[i:i + 512])
             block["k"] = width(block["H"])
