@@ -39,7 +39,6 @@ workers joined at exit (or by :func:`shutdown_pool`), so no process, not even
 a defunct one, is left behind.
 """
 import atexit
-import math
 import multiprocessing
 import os
 import signal
@@ -50,6 +49,7 @@ from typing import TypeAlias, cast
 
 import numpy as np
 
+from .. import parallel
 from ..checks import FloatArray
 from .config import TruthConfig, TruthConfigError
 from .inject import draw_errors, draw_lever_offsets, draw_log, parameter_vector
@@ -164,44 +164,16 @@ def run_seconds(config: TruthConfig) -> float:
 
 
 def _cpus() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except (AttributeError, OSError):        # not Linux
-        return os.cpu_count() or 1
+    return parallel.cpus()
 
 
 def _free_cores(cpus: int, interval: float = 0.1) -> float:
-    """Cores not busy with other work over ``interval`` s (this process sleeps
-    meanwhile, so its own core counts as free), from ``/proc/stat``; between 1
-    and ``cpus``; ``cpus`` where it cannot be read."""
-    def idle_total() -> tuple[int, int]:
-        with open("/proc/stat") as fh:
-            f = [int(x) for x in fh.readline().split()[1:]]
-        return f[3] + f[4], sum(f[:8])                 # idle + iowait, all but guest time
-    try:
-        i0, t0 = idle_total()
-        _time.sleep(interval)
-        i1, t1 = idle_total()
-    except (OSError, ValueError, IndexError):
-        return float(cpus)
-    if t1 <= t0:
-        return float(cpus)
-    return min(float(cpus), max(1.0, cpus * (i1 - i0) / (t1 - t0)))
+    """Cores not busy with other work over ``interval`` s
+    (:func:`rinscov.parallel.free_cores`)."""
+    return parallel.free_cores(cpus, interval)
 
 
-def parallel_seconds(n_runs: int, run_s: float, k: int, cores: float, start_s: float) -> float:
-    """Estimated wall time of ``n_runs`` runs of ``run_s`` s on ``k`` worker
-    processes sharing ``cores`` free cores, the workers taking ``start_s`` s
-    to start (0 for a started pool).  While the workers start, this process
-    runs runs itself (the ``k + 1`` processes share the cores); the rest go
-    to the ``k`` workers, in rounds of ``k`` runs, each round slowed by
-    ``k / cores`` when the workers outnumber the cores."""
-    slow = max(1.0, k / cores)
-    if start_s <= 0:
-        return math.ceil(n_runs / k) * run_s * slow
-    share = min(1.0, cores / (k + 1))               # of a core, while the k workers start
-    own = min(n_runs, math.floor(start_s / run_s))  # runs done here meanwhile
-    return max(start_s, own * run_s) / share + math.ceil((n_runs - own) / k) * run_s * slow
+parallel_seconds = parallel.parallel_seconds
 
 
 def choose_workers(n_runs: int, run_s: float, workers: int | None = None, cpus: float | None = None,
@@ -209,35 +181,21 @@ def choose_workers(n_runs: int, run_s: float, workers: int | None = None, cpus: 
     """Number of worker processes for ``n_runs`` runs of ``run_s`` s each (1:
     serially in this process).
 
-    The rule: ``k`` processes (2 <= k <= the upper bound) are used when the
-    estimated wall time :func:`parallel_seconds` of the best ``k`` is below
-    :data:`PAYOFF` times the serial time ``n_runs x run_s``; otherwise the
-    runs are serial.  The upper bound is ``workers`` when given (an explicit
-    number is a bound, reduced when the work does not pay for starting the
-    processes), else the number of usable cores; never more than ``n_runs``.
-    ``cpus`` is the number of free cores; None: the usable cores, and, when
-    processes would pay on all of them, the cores found idle over 0.1 s
-    (other work on the machine).  ``start_s`` (default :data:`START_SECONDS`,
-    0 when this process already has ``k`` started workers) is the start-up
-    cost.
+    The rule (:func:`rinscov.parallel.choose_workers`): ``k`` processes
+    (2 <= k <= the upper bound) are used when the estimated wall time
+    :func:`parallel_seconds` of the best ``k`` is below :data:`PAYOFF` times
+    the serial time ``n_runs x run_s``; otherwise the runs are serial.  The
+    upper bound is ``workers`` when given (an explicit number is a bound,
+    reduced when the work does not pay for starting the processes), else the
+    number of usable cores; never more than ``n_runs``.  ``cpus`` is the
+    number of free cores; None: the usable cores, and, when processes would
+    pay on all of them, the cores found idle over 0.1 s (other work on the
+    machine).  ``start_s`` (default :data:`START_SECONDS`, 0 when this
+    process already has ``k`` started workers) is the start-up cost.
     """
-    c = float(cpus) if cpus is not None else float(_cpus())
-    bound = min(workers if workers is not None else max(1, int(c)), n_runs)
-
-    def best(cores: float) -> int:
-        serial = n_runs * run_s
-        k_best, t_best = 1, serial
-        for k in range(2, bound + 1):
-            s = start_s if start_s is not None else (0.0 if _pool_ready(k) else START_SECONDS)
-            t = parallel_seconds(n_runs, run_s, k, cores, s)
-            if t < t_best:
-                k_best, t_best = k, t
-        return k_best if t_best < PAYOFF * serial else 1
-
-    k = best(c)
-    if k > 1 and cpus is None:
-        k = best(_free_cores(int(c)))
-    return k
+    return parallel.choose_workers(n_runs, run_s, workers, n_cpus=cpus, start_s=start_s, ready=_pool_ready,
+                                   start_default=START_SECONDS, payoff=PAYOFF,
+                                   free=lambda n: _free_cores(n))
 
 
 # the worker processes, started at the first parallel Monte Carlo and reused by the next ones
@@ -307,45 +265,16 @@ def _run_pool(tasks: list[_Task], k: int, collect: Callable[[int, _RunOutput], N
 
 def _start_worker(config: TruthConfig) -> None:
     """Worker initializer: Ctrl-C is the parent's to handle (it ends the
-    workers); then one short run loads the compiled kernels."""
+    workers) and BLAS runs one thread unless the user set theirs
+    (:func:`rinscov.parallel.limit_blas_threads`); then one short run loads
+    the compiled kernels."""
+    parallel.limit_blas_threads()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     simulate(config)
 
 
-def _end_pool(pool: ProcessPoolExecutor, timeout: float = 5.0) -> None:
-    """Cancel the runs of ``pool`` that have not started and end its worker
-    processes now (SIGTERM, then SIGKILL after ``timeout`` s), joining them."""
-    procs = list((getattr(pool, "_processes", None) or {}).values())   # shutdown() forgets them
-    manager = getattr(pool, "_executor_manager_thread", None)
-    pool.shutdown(wait=False, cancel_futures=True)
-    for p in procs:
-        if p.is_alive():
-            p.terminate()
-    for p in procs:
-        p.join(timeout)
-        if p.is_alive():
-            p.kill()
-            p.join(timeout)
-    # the pool's manager thread closes its wake-up pipe as it ends: joined here,
-    # it cannot race the interpreter's exit hook writing to that pipe (EBADF)
-    if manager is not None:
-        manager.join(timeout)
+_end_pool = parallel.end_executor
 
 
 def _run_dask(tasks: list[_Task], scheduler: object, collect: Callable[[int, _RunOutput], None]) -> str:
-    from distributed import Client
-    from distributed import as_completed as dask_completed
-    if isinstance(scheduler, Client):
-        client, own = scheduler, False
-    elif isinstance(scheduler, str):
-        client, own = Client(scheduler), True
-    else:
-        client, own = Client(scheduler), True     # a cluster object
-    try:
-        futs = client.map(_task, tasks, pure=False)
-        for f in dask_completed(futs):
-            collect(*f.result())
-        return f"dask:{client.scheduler.address}"
-    finally:
-        if own:
-            client.close()
+    return parallel.run_dask(_task, tasks, scheduler, lambda i, out: collect(*out))
