@@ -33,14 +33,15 @@ handed to ``collect(index, value)`` as they finish, whichever the engine.
 """
 import atexit
 import math
-import multiprocessing
 import os
 import signal
 import sys
 import time as _time
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
+
+if TYPE_CHECKING:       # imported where used: the command line imports this module at start-up
+    from concurrent.futures import Future, ProcessPoolExecutor
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -225,7 +226,7 @@ def start_worker(warm: Callable[..., object] | None = None, *args: Any) -> None:
         warm(*args)
 
 
-def end_executor(pool: ProcessPoolExecutor, timeout: float = 5.0) -> None:
+def end_executor(pool: "ProcessPoolExecutor", timeout: float = 5.0) -> None:
     """Cancel the tasks of ``pool`` that have not started and end its worker
     processes now (SIGTERM, then SIGKILL after ``timeout`` s), joining them.
 
@@ -280,7 +281,7 @@ class ProcessPool:
         """
         return self.executor is not None and self.size == k and self.pid == os.getpid() and self.started
 
-    def get(self, k: int, *warm_args: Any) -> ProcessPoolExecutor:
+    def get(self, k: int, *warm_args: Any) -> "ProcessPoolExecutor":
         """The executor of ``k`` workers, started (and the previous one of
         another size shut down) when needed.
 
@@ -291,6 +292,8 @@ class ProcessPool:
         """
         if self.executor is not None and self.size == k and self.pid == os.getpid():
             return self.executor
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
         self.shutdown()
         ctx = multiprocessing.get_context("spawn")
         self.executor = ProcessPoolExecutor(max_workers=k, mp_context=ctx, initializer=start_worker,
@@ -326,6 +329,7 @@ def run_local(fn: Callable[[T], R], tasks: Sequence[T], k: int, collect: Callabl
     pool : ProcessPool
     warm_args : arguments of the pool's warm-up (new workers only)
     """
+    from concurrent.futures import FIRST_COMPLETED, wait
     ex = pool.get(k, *warm_args)
     started = pool.started
     pending: dict[Future[R], int] = {}

@@ -333,10 +333,11 @@ def variant(scenario: Scenario, changes: Sequence[tuple[str, Any]] = (),
     changes : sequence of (key, value)
         Sweep keys (:func:`parameter`) and values: SI floats, a Scheme or
         JointSchedule for ``scheme``, a name for ``policy``.  A single
-        scheme on a joint scenario keeps its first IMU; a joint schedule
-        needs one IMU set per member (or one, given to every member).
+        scheme on a joint scenario keeps its first IMU set; a joint schedule
+        needs one IMU set per member.
     imus : sequence of ImuErrors or None
-        IMU sets replacing the scenario's: one per IMU, or one for all.
+        IMU sets replacing the scenario's: one per IMU (of the new scheme or
+        schedule, when ``changes`` has one), or one given to every IMU.
 
     Returns
     -------
@@ -344,16 +345,15 @@ def variant(scenario: Scenario, changes: Sequence[tuple[str, Any]] = (),
     """
     sc = scenario
     kw: dict[str, Any] = {}
-    cur_imus = tuple(sc.imus)
-    if imus is not None:
-        imus = tuple(imus)
-        if len(imus) == 1:
-            cur_imus = imus * len(cur_imus)
-        elif len(imus) == len(cur_imus) or (len(imus) > 0 and dict(changes).get("scheme") is not None):
-            cur_imus = imus
-        else:
-            raise SweepError(f"{len(imus)} IMU sets for the {len(cur_imus)} IMU(s) of {sc.name!r}: give one set "
-                             f"(for every IMU) or {len(cur_imus)}", key="imu")
+    rotation = dict(changes).get("scheme")
+    count = (len(rotation.schemes) if isinstance(rotation, JointSchedule) else 1 if isinstance(rotation, Scheme)
+             else sc.n_imu)
+    given = tuple(imus) if imus is not None else None
+    if given is not None and len(given) not in (1, count):
+        raise SweepError(f"{len(given)} IMU sets for the {count} IMU(s) of {sc.name!r}"
+                         + (f" with {rotation.name!r}" if rotation is not None else "")
+                         + f": give one set (for every IMU) or {count}", key="imu")
+    cur_imus = tuple(sc.imus) if given is None else given * (count if len(given) == 1 else 1)
     vehicle, navigation, vertical = sc.vehicle, sc.navigation, sc.vertical
     for key, value in changes:
         if key == "latitude":
@@ -391,15 +391,14 @@ def variant(scenario: Scenario, changes: Sequence[tuple[str, Any]] = (),
 
 
 def _rotation(sc: Scenario, value: Any, imus: tuple[ImuErrors, ...]) -> dict[str, Any]:
-    """The scenario fields of a new scheme or schedule ``value``."""
+    """The scenario fields of a new scheme or schedule ``value`` flown with
+    the IMU sets ``imus``."""
     if isinstance(value, JointSchedule):
         m = len(value.schemes)
-        if len(imus) == 1:
-            raise SweepError(f"the joint schedule {value.name!r} has {m} members but {sc.name!r} has one IMU set; "
-                             f"give {m} (compare: --imu A.toml+B.toml)", key="scheme")
         if len(imus) != m:
-            raise SweepError(f"the joint schedule {value.name!r} has {m} members but {len(imus)} IMU sets are "
-                             "given; expected one per member", key="scheme")
+            raise SweepError(f"the joint schedule {value.name!r} has {m} members but {sc.name!r} has "
+                             f"{len(imus)} IMU set(s); give one per member (compare: --imu A.toml+B.toml, or "
+                             "one file for every member)", key="scheme")
         return {"schedule": value, "scheme": None, "imus": imus}
     if isinstance(value, Scheme):
         return {"scheme": value, "schedule": None, "imus": imus[:1], "policy": "paper"}

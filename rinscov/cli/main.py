@@ -583,6 +583,39 @@ def cmd_loops(args: argparse.Namespace) -> int:
     return run(args)
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """``rinscov sweep``: a scenario's errors over a grid of parameter values
+    (:func:`rinscov.cli.sweep.run_sweep`); ``args`` are the parsed arguments;
+    returns the exit status.
+    """
+    from .sweep import run_sweep
+    return run_sweep(args)
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    """``rinscov compare``: several scenarios, schemes and IMU sets in one
+    table (:func:`rinscov.cli.sweep.run_compare`); ``args`` are the parsed
+    arguments; returns the exit status.
+    """
+    from .sweep import run_compare
+    return run_compare(args)
+
+
+def _sweep_options(s: argparse.ArgumentParser) -> None:
+    """The options ``sweep`` and ``compare`` share."""
+    s.add_argument("--times", help="output times, e.g. 1h,24h,72h (default: the scenario's budget_times)")
+    s.add_argument("--csv", metavar="FILE", help="write one row per point and time as CSV")
+    s.add_argument("--netcdf", metavar="FILE.nc", help="write the grid as NetCDF (xarray)")
+    s.add_argument("--plot", metavar="FILE.png", help="write a figure of the horizontal error and 1-sigma (PNG)")
+    g = s.add_mutually_exclusive_group()
+    g.add_argument("--workers", type=_positive_int, metavar="K",
+                   help="at most K local worker processes for the propagations (1: this process)")
+    g.add_argument("--scheduler", type=_scheduler, metavar="ADDRESS",
+                   help="run the propagations on a Dask cluster, e.g. tcp://host:8786")
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.add_argument("--allow-large", action="store_true", help="run even when the work estimate exceeds the limits")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``argparse`` parser of the ``rinscov`` command, one sub-command per
     ``cmd_*`` function (each sub-parser sets ``func``).
@@ -626,6 +659,25 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--output", metavar="FILE")
     s.add_argument("--allow-large", action="store_true", help="run even when the work estimate exceeds the limits")
     s.set_defaults(func=cmd_budget)
+
+    s = sub.add_parser("sweep", help="errors of a scenario over a grid of parameter values (sensor-error values "
+                       "without re-propagation)")
+    s.add_argument("scenario")
+    s.add_argument("--set", action="append", required=True, metavar="KEY=VALUES",
+                   help="a key and its values, e.g. 'latitude=10:60:6 deg' (START:STOP:N) or "
+                        "'imu1.gyro_bias_x=0.001,0.003 deg/h'; several --set: their Cartesian product "
+                        "(keys: docs/cli.md)")
+    _sweep_options(s)
+    s.set_defaults(func=cmd_sweep)
+
+    s = sub.add_parser("compare", help="several scenarios (or schemes x IMU sets) in one table and one figure")
+    s.add_argument("scenarios", nargs="+", metavar="SCENARIO")
+    s.add_argument("--imu", nargs="+", metavar="FILE",
+                   help="IMU files, each given to every IMU of a scenario, or joined by '+' one per IMU "
+                        "(a.toml+b.toml); one row per file")
+    s.add_argument("--scheme", nargs="+", metavar="FILE", help="scheme or joint-schedule files; one row per file")
+    _sweep_options(s)
+    s.set_defaults(func=cmd_compare)
 
     s = sub.add_parser("kalman", help="covariance analysis with aiding (position fixes, zero velocity, depth, "
                        "velocity log)")
@@ -723,7 +775,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     :class:`rinscov.errors.RinscovError`, reported as one line on stderr),
     130 / 143 interrupted by Ctrl-C / SIGTERM.  Any other exception is a bug
     and shows as a traceback.
+
+    BLAS runs one thread (this process and the worker processes it starts)
+    unless the user has set ``OPENBLAS_NUM_THREADS``, ``OMP_NUM_THREADS`` or
+    ``MKL_NUM_THREADS`` (:func:`rinscov.parallel.limit_blas_threads`): the
+    numerics multiply small matrices, where more threads only cost.
     """
+    from ..parallel import limit_blas_threads
+    limit_blas_threads()
     args = build_parser().parse_args(argv)
     previous = None
     if threading.current_thread() is threading.main_thread():
