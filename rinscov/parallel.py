@@ -76,6 +76,25 @@ def limit_blas_threads(threads: int = 1) -> bool:
     return True
 
 
+def blas_threads(task: object = None) -> tuple[int, list[int]]:
+    """This process's id and the threads of each BLAS library it has loaded
+    (numpy's and scipy's are loaded first): a diagnostic, and a task the
+    tests run on worker processes.
+
+    Parameters
+    ----------
+    task : ignored (the signature of a task function)
+
+    Returns
+    -------
+    (pid, [threads of each BLAS library])
+    """
+    import numpy  # noqa: F401
+    import scipy.linalg  # noqa: F401
+    from threadpoolctl import threadpool_info
+    return os.getpid(), [int(d["num_threads"]) for d in threadpool_info() if d.get("user_api") == "blas"]
+
+
 def cpus() -> int:
     """Number of cores this process may run on."""
     try:

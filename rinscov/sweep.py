@@ -312,8 +312,12 @@ class Axis:
 
     @property
     def printed(self) -> FloatArray | None:
-        """The values in :attr:`unit`, (n,), or None when not numeric."""
-        return np.array(self.values, dtype=float) / self.scale if self.numeric else None
+        """The values in :attr:`unit` (to 12 significant digits: the numbers
+        as written, not their round trip through SI), (n,), or None when not
+        numeric."""
+        if not self.numeric:
+            return None
+        return np.array([float(f"{v / self.scale:.12g}") for v in self.values])
 
     @property
     def column(self) -> str:
@@ -669,7 +673,8 @@ class SweepResult:
         hz, hs = self.horizontal, self.horizontal_sigma
         rows = []
         for p, idx in enumerate(self.indices()):
-            head: list[Any] = [a.values[i] / a.scale if a.numeric else a.labels[i] for a, i in zip(self.axes, idx)]
+            head: list[Any] = [float(cast(FloatArray, a.printed)[i]) if a.numeric else a.labels[i]
+                               for a, i in zip(self.axes, idx)]
             for it, t in enumerate(self.times):
                 rows.append(head + [float(t)] + list(self.det[p, it]) + [hz[p, it], hz[p, it] / earth.NMI]
                             + list(sig[p, it]) + [hs[p, it], hs[p, it] / earth.NMI])

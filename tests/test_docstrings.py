@@ -20,6 +20,7 @@ PARAMETER_MODULES = [
         "design.solver", "design.dwells", "design.fusion", "design.position", "linear.modes",
         "linear.outputfusion", "linear.kalman", "linear.loops", "simulation", "io.units", "io.modelfiles",
         "io.scenariofiles", "io.tables", "io.builtin", "gate", "symbolic", "checks", "errors", "display",
+        "sweep", "parallel",
     )
 ]
 
