@@ -61,10 +61,11 @@ Layers (one way only, checked by import-linter)
 the core (``earth``, ``frames``, ``imu``, ``schemes``, ``timeline``,
 ``fusion``, ``scenario``) <- ``modulation`` <- the two models, independent of
 each other (``linear``, ``truth``) and ``symbolic`` <- analyses (``design``,
-``simulation``, ``worksize``) <- files (``io``: units, model and scenario
+``simulation``, ``worksize``, ``sweep``) <- files (``io``: units, model and scenario
 files, the built-in models) <- reports and the gate <- ``cli``; ``errors``
 (the one error root, :class:`rinscov.errors.RinscovError`) and ``atomic``
-(the one atomic writer) sit below everything.  The numerics never import
+(the one atomic writer) and ``parallel`` (BLAS threads, worker processes,
+Dask) sit below everything.  The numerics never import
 pint, TOML parsers, matplotlib or the CLI.
 """
 

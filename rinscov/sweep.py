@@ -454,6 +454,7 @@ class Responses:
     rest_var : (n_t, 9) output variances with every chosen sigma 0 (SI^2)
     det : (n_e, n_t, 9) deterministic outputs per unit of each value
     var : (n_e, n_t, 9) output variance per unit sigma^2 (or density^2)
+    method : str, the propagation path used (``fast`` or ``steps``)
     """
     times: FloatArray
     elements: tuple[Element, ...]
@@ -462,6 +463,7 @@ class Responses:
     rest_var: FloatArray
     det: FloatArray
     var: FloatArray
+    method: str = ""
 
     def evaluate(self, values: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """Outputs at the value sets ``values``.
@@ -566,7 +568,7 @@ def responses(scenario: Scenario, times: ArrayLike, elements: Sequence[Element],
                                          (2.0 / se.correlation_time,))))
     groups = [rest_sources] + [[src] for _, src in split]
     covs0 = [np.diag(s_rest ** 2)] + [np.zeros((n, n)) for _ in split]
-    X, covs, _ = run(model, times, X0, covs0, groups=groups, step=step)
+    X, covs, used = run(model, times, X0, covs0, groups=groups, step=step)
     H = np.stack([model.output_map(float(t)) for t in times])          # (n_t, 9, N)
     Y = np.einsum("tij,tjc->cti", H, X)                                  # (c, n_t, 9)
 
@@ -608,7 +610,8 @@ def responses(scenario: Scenario, times: ArrayLike, elements: Sequence[Element],
                      base=np.array([e.value(scenario.imus[e.imu]) for e in elements]),
                      rest_det=Y[0], rest_var=rest_var,
                      det=np.array([unit_det.get(e, zero) for e in elements]).reshape(len(elements), len(times), 9),
-                     var=np.array([unit_var[e] for e in elements]).reshape(len(elements), len(times), 9))
+                     var=np.array([unit_var[e] for e in elements]).reshape(len(elements), len(times), 9),
+                     method=used)
 
 
 # =========================================================== the results
@@ -783,14 +786,14 @@ def shutdown_pool() -> None:
     _POOL.shutdown()
 
 
-def _task(task: _Task) -> tuple[FloatArray, FloatArray] | Responses:
-    """One propagation: the outputs and their variances at the times, or,
-    with elements, the :class:`Responses` to them."""
+def _task(task: _Task) -> tuple[FloatArray, FloatArray, str] | Responses:
+    """One propagation: the outputs, their variances at the times and the
+    path used, or, with elements, the :class:`Responses` to them."""
     sc, times, elements = task
     if elements:
         return responses(sc, times, elements)
     res = propagate_scenario(sc, times=times, covariance=True, keep_covariance=False)
-    return res.y, cast(FloatArray, res.y_var)
+    return res.y, cast(FloatArray, res.y_var), res.method
 
 
 def run_points(scenarios: Sequence[Scenario], times: ArrayLike, elements: Sequence[Element] = (),
@@ -804,8 +807,8 @@ def run_points(scenarios: Sequence[Scenario], times: ArrayLike, elements: Sequen
     scenarios : sequence of Scenario
     times : (n_t,) s
     elements : sequence of Element
-        Empty: each task returns ``(det (n_t, 9), var (n_t, 9))``; else the
-        :class:`Responses` of its scenario to these values.
+        Empty: each task returns ``(det (n_t, 9), var (n_t, 9), method)``;
+        else the :class:`Responses` of its scenario to these values.
     workers : int or None
         Upper bound on local worker processes (None: the usable cores; 1:
         this process).  The first task runs here and its time decides whether
@@ -856,6 +859,14 @@ def _times(scenarios: Sequence[Scenario], times: ArrayLike | None) -> FloatArray
             raise SweepError(f"{t[-1]:g} s is after the end of {sc.name!r} ({sc.duration:g} s); give earlier "
                              "times or a longer scenario.duration", key="times")
     return t
+
+
+def _methods(methods: Any) -> dict[str, int]:
+    """How many propagations took each path (``fast``, ``steps``)."""
+    out: dict[str, int] = {}
+    for m in methods:
+        out[m] = out.get(m, 0) + 1
+    return out
 
 
 def sweep(scenario: Scenario, axes: Sequence[Axis], times: ArrayLike | None = None, workers: int | None = None,
@@ -918,12 +929,13 @@ def sweep(scenario: Scenario, axes: Sequence[Axis], times: ArrayLike | None = No
         if elements:
             dd, vv = cast(Responses, res).evaluate(values)
         else:
-            dd, vv = (x[None] for x in res)
+            dd, vv = res[0][None], res[1][None]
         for l, lidx in enumerate(lin_points):
             flat = int(sum(strides[i] * j for i, j in zip(dyn, didx)) + sum(strides[i] * j for i, j in zip(lin, lidx)))
             det[flat] = dd[l]
             var[flat] = vv[l]
     meta = {"command": "sweep", "propagations": len(scenarios), "executed_on": where,
+            "methods": _methods(r.method if isinstance(r, Responses) else r[2] for r in results),
             "linear_keys": [axes[i].key for i in lin], "dynamics_keys": [axes[i].key for i in dyn],
             "wall_time_s": _time.perf_counter() - t_wall}
     return SweepResult(scenario=scenario.name, axes=axes, times=times, det=det, var=var, meta=meta)
@@ -975,5 +987,6 @@ def compare(scenarios: Sequence[Scenario], schemes: Sequence[Scheme | JointSched
     det = np.stack([r[0] for r in results])
     var = np.stack([r[1] for r in results])
     meta = {"command": "compare", "propagations": len(cases), "executed_on": where,
+            "methods": _methods(r[2] for r in results),
             "wall_time_s": _time.perf_counter() - t_wall}
     return SweepResult(scenario="compare", axes=tuple(axes), times=t, det=det, var=var, meta=meta)

@@ -1,7 +1,7 @@
 """All benchmarks: the linear model's fast path and the truth simulator.
 
 Prints throughput and ratios; compare ratios within one run (the machine is
-noisy).  ``python scripts/bench.py [linear|truth|marine|startup|memory]``.
+noisy).  ``python scripts/bench.py [linear|truth|marine|startup|memory|sweep]``.
 """
 import os
 import sys
@@ -10,7 +10,8 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 
 def main(argv=None):
-    which = (argv if argv is not None else sys.argv[1:]) or ["linear", "truth", "marine", "startup", "memory"]
+    which = (argv if argv is not None else sys.argv[1:]) or ["linear", "truth", "marine", "startup", "memory",
+                                                                 "sweep"]
     if "linear" in which:
         import bench_linear
         bench_linear.main([])
@@ -26,6 +27,9 @@ def main(argv=None):
     if "memory" in which:
         import bench_memory
         bench_memory.main([])
+    if "sweep" in which:
+        import bench_sweep
+        bench_sweep.main([])
     return 0
 
 

@@ -344,6 +344,10 @@ def sweep_table(res: "SweepResult") -> str:
         head = (f"{res.scenario}: sweep of {res.n_points} points, {m['propagations']} propagation"
                 f"{'s' if m['propagations'] != 1 else ''} ({m['executed_on']}){how}")
     lines = [head]
+    steps = m.get("methods", {}).get("steps", 0)
+    if steps and m["propagations"] > 1:
+        lines.append(f"note: {steps} of the {m['propagations']} propagations took the step-by-step path (the fast "
+                     "path does not apply there), the others the fast path")
     lines += text_table(headers, rows, left=left, width=12)
     lines.append("errors: deterministic, with the stated error values (the swept ones where swept); horizontal "
                  "1-sigma (DRMS): with the values as 1-sigma")
