@@ -905,6 +905,8 @@ def sweep(scenario: Scenario, axes: Sequence[Axis], times: ArrayLike | None = No
             seen[e] = p.key
         if p.kind not in ("scheme", "policy") and not a.numeric:
             raise SweepError(f"expected numbers, got {a.values}", key=a.key)
+        if p.key.endswith("correlation_time") and any(v <= 0 for v in a.values):
+            raise SweepError(f"a correlation time must be positive, got {a.labels}", key=a.key)
         if p.noise and any(v < 0 for v in a.values):
             raise SweepError(f"a sigma, a noise density or a time must not be negative, got {a.labels}", key=a.key)
     times = _times([scenario], times)
@@ -912,8 +914,14 @@ def sweep(scenario: Scenario, axes: Sequence[Axis], times: ArrayLike | None = No
     lin = [i for i, p in enumerate(params) if p.linear]
     elements = tuple(e for i in lin for e in params[i].elements)
     dyn_points = list(itertools.product(*(range(len(axes[i].values)) for i in dyn)))
-    scenarios = [variant(scenario, [(axes[i].key, axes[i].values[j]) for i, j in zip(dyn, idx)])
-                 for idx in dyn_points]
+    scenarios = []
+    for idx in dyn_points:
+        try:
+            scenarios.append(variant(scenario, [(axes[i].key, axes[i].values[j]) for i, j in zip(dyn, idx)]))
+        except RinscovError as exc:          # a value the scenario refuses: name the key and the point
+            where = ", ".join(f"{axes[i].key} = {axes[i].labels[j]}" for i, j in zip(dyn, idx))
+            key = exc.key if exc.key in [axes[i].key for i in dyn] else axes[dyn[0]].key
+            raise SweepError(f"at {where}: {exc.message}", key=key) from None
     results, where = run_points(scenarios, times, elements, workers=workers, scheduler=scheduler,
                                 progress=progress)
     shape = tuple(len(a.values) for a in axes)

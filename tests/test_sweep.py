@@ -298,3 +298,37 @@ def test_worker_processes_run_blas_on_one_thread():
                        timeout=300)
     threads = json.loads(p.stdout.strip().splitlines()[-1])
     assert threads and all(t == [1] * len(t) and t for t in threads), (threads, p.stderr)
+
+
+def _stderr_on_a_terminal(*args):
+    """stderr of ``python -m rinscov ARGS`` on a pseudo-terminal."""
+    import fcntl
+    import struct
+    import termios
+    master, slave = os.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))     # tqdm needs columns
+    proc = subprocess.Popen([sys.executable, "-m", "rinscov", *args], stdout=subprocess.PIPE, stderr=slave,
+                            env=_clean_env(OPENBLAS_NUM_THREADS="1"))
+    os.close(slave)
+    chunks = []
+    while True:
+        try:
+            data = os.read(master, 65536)
+        except OSError:
+            break
+        if not data:
+            break
+        chunks.append(data)
+    os.close(master)
+    proc.communicate(timeout=120)
+    assert proc.returncode == 0
+    return b"".join(chunks)
+
+
+def test_progress_bar_only_on_a_terminal():
+    args = ("sweep", model("scenarios", "paper_joint.toml"), "--set", "latitude=20:40:3 deg", "--times", "1h",
+            "--workers", "1")
+    assert b"sweep:" in _stderr_on_a_terminal(*args)
+    assert b"sweep:" not in _stderr_on_a_terminal(*args, "--quiet")
+    p = subprocess.run([sys.executable, "-m", "rinscov", *args], capture_output=True, env=_clean_env(), timeout=120)
+    assert p.returncode == 0 and p.stderr == b"" and b"sweep of 3 points" in p.stdout
