@@ -192,7 +192,7 @@ def test_cli_writes_the_csv_rows_and_the_netcdf(tmp_path, capsys):
     ("latitude=10:60:0 deg", "--set latitude: a range START:STOP:N needs a whole number N >= 1"),
     ("imu2.accel_vrw=-1 ug/sqrt(Hz)", "--set imu2.accel_vrw: a sigma, a noise density"),
     ("latitude", "--set: expected KEY=VALUES"),
-    ("policy=paper,nonesuch", "--set policy: unknown fusion policy 'nonesuch'"),
+    ("policy=paper,nonesuch", "--set policy: at policy = nonesuch: unknown fusion policy 'nonesuch'"),
     ("vertical.damping=0.5", "--set vertical.damping: the scenario 'paper-joint' does not use it"),
 ])
 def test_cli_bad_input_exits_2_naming_the_option(capsys, setting, match):
