@@ -922,6 +922,12 @@ def sweep(scenario: Scenario, axes: Sequence[Axis], times: ArrayLike | None = No
             where = ", ".join(f"{axes[i].key} = {axes[i].labels[j]}" for i, j in zip(dyn, idx))
             key = exc.key if exc.key in [axes[i].key for i in dyn] else axes[dyn[0]].key
             raise SweepError(f"at {where}: {exc.message}", key=key) from None
+    for sc, idx in zip(scenarios, dyn_points):
+        lost = [e for e in elements if e.imu >= sc.n_imu]
+        if lost:
+            where = ", ".join(f"{axes[i].key} = {axes[i].labels[j]}" for i, j in zip(dyn, idx))
+            raise SweepError(f"at {where} the scenario has {sc.n_imu} IMU(s), so {lost[0].name} does not exist "
+                             "there", key=seen[lost[0]])
     results, where = run_points(scenarios, times, elements, workers=workers, scheduler=scheduler,
                                 progress=progress)
     shape = tuple(len(a.values) for a in axes)
