@@ -231,3 +231,23 @@ def test_kept_outputs_equal_the_full_covariance(files, method, monkeypatch):
         assert relerr(a, b) < 1e-13
     with pytest.raises(PropagationError):
         propagate_scenario(sc, times=t, keep_covariance=[123.0])
+
+
+@pytest.mark.parametrize("full_sensor_block", [False, True])
+def test_block_covariance_transition_equals_dense(full_sensor_block):
+    """The fast paths' covariance transition (block form, with a shortcut for
+    a diagonal sensor block) against the dense ``Phi P Phi^T + Q``."""
+    from rinscov.linear.propagate import Transition, _apply_cov_q
+    rng = np.random.default_rng(11)
+    nn, m = 9, 20
+    A, N, D = rng.normal(size=(nn, nn)), rng.normal(size=(nn, m)), rng.uniform(0.5, 1.0, m)
+    M = rng.normal(size=(nn + m, nn + m))
+    P = M @ M.T
+    if not full_sensor_block:
+        P[nn:, nn:] = np.diag(rng.uniform(1.0, 2.0, m))
+    Mq = rng.normal(size=(nn + m, nn + m))
+    Q = Mq @ Mq.T
+    Phi = Transition(A, N, D, [Q]).Phi
+    out = _apply_cov_q(A, N, D, P, Q)
+    assert relerr(out, Phi @ P @ Phi.T + Q) < 1e-14
+    assert np.array_equal(out, out.T)

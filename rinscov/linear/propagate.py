@@ -257,6 +257,16 @@ def _apply_cov_q(A: FloatArray, N: FloatArray, D: FloatArray, P: FloatArray,
     U = np.empty((nn, nn))
     V = np.empty((nn, m))
     out = np.empty((n, n))
+    # independent random constants keep the sensor block diagonal (no
+    # update has correlated them yet): N P_ss is then a column scaling
+    diag = True
+    for i in range(m):
+        for j in range(m):
+            if i != j and P[nn + i, nn + j] != 0.0:
+                diag = False
+                break
+        if not diag:
+            break
     for i in range(nn):
         for j in range(nn):
             s = 0.0
@@ -269,8 +279,11 @@ def _apply_cov_q(A: FloatArray, N: FloatArray, D: FloatArray, P: FloatArray,
             s = 0.0
             for l in range(nn):
                 s += A[i, l] * P[l, nn + j]
-            for l in range(m):
-                s += N[i, l] * P[nn + l, nn + j]
+            if diag:
+                s += N[i, j] * P[nn + j, nn + j]
+            else:
+                for l in range(m):
+                    s += N[i, l] * P[nn + l, nn + j]
             V[i, j] = s
     for i in range(nn):
         for j in range(i, nn):
@@ -286,8 +299,10 @@ def _apply_cov_q(A: FloatArray, N: FloatArray, D: FloatArray, P: FloatArray,
             out[i, nn + j] = v
             out[nn + j, i] = v
     for i in range(m):
-        for j in range(m):
-            out[nn + i, nn + j] = D[i] * P[nn + i, nn + j] * D[j] + Q[nn + i, nn + j]
+        for j in range(i, m):
+            v = D[i] * P[nn + i, nn + j] * D[j] + Q[nn + i, nn + j]
+            out[nn + i, nn + j] = v
+            out[nn + j, nn + i] = v
     return out
 
 
