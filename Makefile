@@ -24,7 +24,7 @@ test: $(STAMP)
 	$(BIN)/lint-imports
 	$(BIN)/ruff check rinscov tests scripts
 	$(BIN)/mypy
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest --durations=20
 
 # Every install_requires entry at exactly its floor (constraints/floors.txt);
 # the test extras take what fits.
@@ -42,7 +42,7 @@ $(FLOORS_STAMP): setup.cfg pyproject.toml constraints/floors.txt
 # libraries; they run in make test.
 test-floors: $(FLOORS_STAMP)
 	$(FLOORS_BIN)/lint-imports
-	$(FLOORS_BIN)/python -m pytest -m "not slow"
+	$(FLOORS_BIN)/python -m pytest -m "not slow" --durations=20
 
 report: $(STAMP)
 	$(BIN)/rinscov report paper
