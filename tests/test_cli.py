@@ -160,7 +160,7 @@ def test_commands_say_once_which_sections_they_do_not_use(tmp_path, capsys):
     p.write_text(text)
     assert main(["validate", str(p)]) == 0
     capsys.readouterr()
-    assert main(["budget", str(p), "--times", "1h"]) == 0
+    assert main(["budget", str(p), "--times", "10min"]) == 0      # the message, not the numbers: short
     err = capsys.readouterr().err
     assert err.count("[aids.log] is not used: no [navigation] phase is external") == 1
     assert "[aiding]" not in err

@@ -42,8 +42,9 @@ def both(sc, times=TIMES, **kw):
     return rs, rf
 
 
-@pytest.mark.parametrize("name", ["ship_joint_undamped", "ship_joint_internal", "ship_joint_em_log",
-                                  "ship_joint_lever_arms", "submarine_joint_dvl"])
+@pytest.mark.parametrize("name", ["ship_joint_undamped"] + [
+    pytest.param(n, marks=pytest.mark.slow)
+    for n in ("ship_joint_internal", "ship_joint_em_log", "ship_joint_lever_arms", "submarine_joint_dvl")])
 def test_moving_fast_path_equals_step_by_step(name):
     """Every built-in moving scenario: deterministic trajectory and full
     covariance at every output equal the step path's to 1e-9 relative (the
@@ -56,6 +57,7 @@ def test_moving_fast_path_equals_step_by_step(name):
         assert relerr(rf.P[i], rs.P[i]) < 1e-9, TIMES[i]
 
 
+@pytest.mark.slow
 def test_sensor_noise_states_on_the_moving_path():
     """Gauss-Markov and random-walk sensor states (noise into sensor states,
     Q with all blocks) on the joint ship."""

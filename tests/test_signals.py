@@ -111,11 +111,12 @@ def _ignores_sigint(pid):
 def test_interrupted_monte_carlo_ends_its_workers(how, tmp_path):
     driver = tmp_path / "driver.py"
     driver.write_text(IDLE_MACHINE)
-    # long enough (about 8 x 3 s of runs) that it is still running when its
-    # workers are up, even where they start slowly (a loaded machine), while
-    # this process runs runs itself meanwhile
+    # many short runs (40 x 12 h, about 30 s): still running when its workers
+    # are up, even where they start slowly (a loaded machine) while this
+    # process runs runs itself meanwhile; and a run in this process, which a
+    # signal cannot cut short, ends within a second or so
     cmd = [sys.executable, str(driver), "simulate", os.path.join("models", "scenarios", "paper_joint.toml"),
-           "--monte-carlo", "8", "--duration", "48h", "--workers", "2", "--quiet"]
+           "--monte-carlo", "40", "--duration", "12h", "--workers", "2", "--quiet"]
     proc = subprocess.Popen(cmd, cwd=ROOT, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)       # its own process group, as a terminal gives it
     try:

@@ -1,8 +1,13 @@
 """The pint-free reading of simple quantities (rinscov.io.units._quick)
-against pint itself: the same SI value for every quantity string of the
-built-in model files (exactly) and of generated ones (within 2 ulp); the
-same refusals (a wrong dimension falls through to pint's error)."""
+against pint itself: the same SI value, within 2 ulp (the rounding of a
+unit conversion of a few operations, whose order pint's own releases
+change: '0.0007 deg/sqrt(h)' is 2.0362174606600515e-07 rad/sqrt(s) with
+pint 0.22 and 2.036217460660051e-07 with 0.25, which this parser matches
+exactly), for every quantity string of the built-in model files and of
+generated ones; the same refusals (a wrong dimension falls through to
+pint's error)."""
 import glob
+import math
 import os
 import tomllib
 
@@ -45,7 +50,8 @@ def test_every_builtin_quantity_reads_as_pint_reads_it():
             if q is None:
                 continue
             n += 1
-            assert q == _pint(text), (text, kind)
+            p = _pint(text)
+            assert abs(q - p) <= 2 * math.ulp(p), (text, kind, q, p)
     assert n > 80                 # the built-in files are read without pint
 
 

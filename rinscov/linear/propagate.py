@@ -51,8 +51,11 @@ within :data:`CYCLIC_TOL` (1e-12) of the stepped one; else degree 12; else
 the run is cut into two windows, each fitted the same way, down to windows
 of :data:`CYCLIC_MIN_WINDOW` cycles that are stepped (a long run whose
 latitude changes by tens of degrees: 30 days at 15 kn on 080 deg takes two
-windows).  Where less than 1.5x would be gained, the step path runs
-instead.  The part after the last whole cycle is stepped.  Cost:
+windows).  Where less than 1.5x would be gained, or where the outputs
+inside a cycle are so many that its maps would pass
+:data:`CYCLIC_MAX_BYTES`, the step path runs instead.  The part after the
+last whole cycle is stepped.  A fit is kept per process for the same model
+and outputs (a Kalman analysis's unaided run reuses the aided run's).  Cost:
 about ten cycles of stepping and one small product per output, instead of
 every step.  (On the joint ship over 72 h, 432 cycles, the interpolation
 error is ~4e-12 at degree 6 and ~1e-14 at degree 8, round-off of the
@@ -1063,6 +1066,11 @@ class Window:
     error: float
 
 
+CYCLIC_MAX_BYTES = 512 * 2**20
+"""Memory the moving fast path may hold in cycle maps (a dense output grid
+inside the cycle multiplies them); beyond, the step path runs."""
+CYCLE_MAPS_MAX_BYTES = 64 * 2**20
+"""Largest fit kept for reuse (:data:`CYCLE_MAPS_KEPT` of them)."""
 CYCLE_MAPS_KEPT = 4
 """Moving fast path fits kept per process (a Kalman analysis propagates the
 same model aided and unaided: the second run steps no cycle)."""
@@ -1155,8 +1163,8 @@ def _run_cyclic(prop: Propagator, times: FloatArray, X: FloatArray, covs: list[F
         for k in ks:
             if k not in cache:
                 cache[k] = cycle_maps(k)
-                if progress is not None:
-                    progress(min(0.5, 0.5 * len(cache) / max(K / 3.0, 1.0)), 1.0)
+                if progress is not None:        # the fit is most of the work: ~10 cycles
+                    progress(min(0.8, 0.8 * len(cache) / (CYCLIC_DEGREES[0] + 2)), 1.0)
 
     def fit(lo: int, hi: int) -> list[Window]:
         """Windows covering cycles [lo, hi): interpolated where the check
@@ -1181,9 +1189,11 @@ def _run_cyclic(prop: Propagator, times: FloatArray, X: FloatArray, covs: list[F
             return fit(lo, lo + n // 2) + fit(lo + n // 2, hi)
         return [Window(lo, hi, None, [], 0, 0.0)]
 
-    if K < CYCLIC_MIN_WINDOW:
-        return None
-    key = _cycle_key(prop, T, K, offsets)
+    # the maps of one cycle, and about twenty cycles of them kept (nodes, checks, tables)
+    per_cycle = J * (nn * nn + nn * m + len(covs) * N * N) * 8.0
+    if K < CYCLIC_MIN_WINDOW or 20 * per_cycle > CYCLIC_MAX_BYTES:
+        return None                 # too short, or so many outputs per cycle that stepping is leaner
+    key = _cycle_key(prop, T, K, offsets) if 20 * per_cycle <= CYCLE_MAPS_MAX_BYTES else None
     if key is not None and key in _CYCLE_MAPS:
         windows, cache = _CYCLE_MAPS[key]
         _CYCLE_MAPS.move_to_end(key)
@@ -1223,7 +1233,7 @@ def _run_cyclic(prop: Propagator, times: FloatArray, X: FloatArray, covs: list[F
                 p_i += 1
         state.update(X=X, covs=covs, p=p_i)
         if progress is not None:
-            progress(0.5 + 0.5 * (k + 1) / K, 1.0)
+            progress(0.8 + 0.2 * (k + 1) / K, 1.0)
 
     for win in windows:
         if win.nodes is None:
