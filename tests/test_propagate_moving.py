@@ -135,3 +135,29 @@ def test_cycle_maps_kept_for_the_same_model():
     other = propagate_scenario(louder, times=TIMES, method="fast")
     assert len(propagate._CYCLE_MAPS) == 2
     assert other.P[-1, 0, 0] > first.P[-1, 0, 0]
+
+
+@pytest.mark.slow
+def test_damping_mode_switches_on_the_moving_path():
+    """A damping timeline on the ship (undamped, internally damped from
+    4.5 h, undamped again from 8 h 100 s, inside a cycle, as when
+    manoeuvring): the stretches between switches are fitted on their own,
+    the cycle with the switch inside is stepped, and the run equals the step
+    path (switch transients included)."""
+    from rinscov.damping import DampingPhase
+    sc = ship("ship_joint_internal", duration=12 * 3600.0)
+    phases = (DampingPhase(0.0, "undamped"), DampingPhase(4.5 * 3600.0, "internal"),
+              DampingPhase(8 * 3600.0 + 100.0, "undamped"))
+    sc = replace(sc, navigation=replace(sc.navigation, phases=phases))
+    model = ErrorModel(sc)
+    assert not model.periodic and model.cycle == 600.0
+    assert propagate._stretches(model, 600.0, 72) == [(0, 27, False), (27, 48, False), (48, 49, True),
+                                                       (49, 72, False)]
+    t = np.array([0.0, 137.0, 4.5 * 3600.0, 8 * 3600.0 + 100.0, 9 * 3600.0 + 77.0, 12 * 3600.0])
+    rs, rf = both(sc, times=t)
+    assert relerr(rf.x, rs.x) < 1e-9
+    for i in range(1, len(t)):
+        assert relerr(rf.P[i], rs.P[i]) < 1e-9, t[i]
+    free = propagate_scenario(replace(sc, navigation=replace(sc.navigation, phases=phases[:1])), times=t,
+                              covariance=False)          # undamped throughout
+    assert np.max(np.abs(free.y[:, :2] - rf.y[:, :2])) > 10.0      # the switches change the answer

@@ -408,13 +408,14 @@ class ErrorModel:
         self.periodic = self.static and closes and one_mode
         self.period = sc.period if sc.period is not None else STRAPDOWN_PERIOD
         self.cycle: float | None = None
-        """For a moving vehicle whose error model repeats but for the slow
-        drift of its position (constant speed and course, one navigation
-        mode, closed schemes, sea-state periods commensurate with the scheme
-        period): the common period, s, of the scheme and every oscillation
-        (the cycle of :func:`rinscov.linear.propagate.run`'s moving fast
-        path); None otherwise."""
-        if not self.static and closes and one_mode:
+        """For a vehicle whose error model repeats but for the slow drift of
+        its position and its damping-mode switches (constant speed and
+        course, closed schemes, sea-state periods commensurate with the
+        scheme period; a vehicle at rest with mode switches too): the common
+        period, s, of the scheme and every oscillation (the cycle of
+        :func:`rinscov.linear.propagate.run`'s moving fast path); None
+        otherwise (and for the periodic models of the static fast path)."""
+        if closes and not self.periodic:     # moving, or at rest with damping-mode switches
             v = self.vehicle
             periods = [self.period] + [p for a, p in ((v.yaw_amplitude, v.yaw_period),
                                                       (v.pitch_amplitude, v.pitch_period),

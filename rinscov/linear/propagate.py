@@ -39,7 +39,9 @@ A vehicle at constant speed and course, with sea-state oscillation periods
 commensurate with the scheme period, has an error model that repeats with
 the common period ``T`` (:attr:`ErrorModel.cycle`) but for the slow drift of
 its position (latitude: Earth rate, transport rate, gravity), which changes
-every term smoothly from one cycle to the next.  So the transitions of cycle
+every term smoothly from one cycle to the next, and for its damping-mode
+switches, which cut the run into stretches fitted on their own (a cycle
+with a switch inside is stepped).  So the transitions of cycle
 ``k`` between the in-cycle offsets of the outputs, ``(A, N, D, Q)`` exactly
 as the step path builds them, are smooth functions of ``k``: they are
 computed step by step on a few cycles near the Chebyshev-Lobatto points of
@@ -1093,6 +1095,23 @@ def _cycle_key(prop: Propagator, T: float, K: int, offsets: FloatArray) -> str |
     return hashlib.sha256(blob).hexdigest()
 
 
+def _stretches(model: ErrorModel, T: float, K: int) -> list[tuple[int, int, bool]]:
+    """Cycles ``[0, K)`` cut at the damping-mode switches: ``(lo, hi,
+    stepped_alone)``; a cycle with a switch inside is stepped on its own,
+    a switch on a cycle boundary just cuts there."""
+    cuts: set[int] = {0, K}
+    alone: set[int] = set()
+    for s in model.navigation.switches(0.0, K * T):
+        k = int(math.floor(s / T + GRID_TOL / T))
+        if abs(s - k * T) <= GRID_TOL:
+            cuts.add(k)
+        elif k < K:
+            alone.add(k)
+            cuts.update((k, k + 1))
+    edges = sorted(c for c in cuts if 0 <= c <= K)
+    return [(a, b, a in alone) for a, b in zip(edges[:-1], edges[1:]) if b > a]
+
+
 def _lobatto_cycles(K: int, degree: int) -> NDArray[np.int64]:
     """``degree + 1`` distinct cycle indices in ``[0, K - 1]`` near the
     Chebyshev-Lobatto points (both ends included)."""
@@ -1198,7 +1217,9 @@ def _run_cyclic(prop: Propagator, times: FloatArray, X: FloatArray, covs: list[F
         windows, cache = _CYCLE_MAPS[key]
         _CYCLE_MAPS.move_to_end(key)
     else:
-        windows = fit(0, K)
+        windows = []
+        for lo, hi, stepped_alone in _stretches(model, T, K):
+            windows += [Window(lo, hi, None, [], 0, 0.0)] if stepped_alone else fit(lo, hi)
         if key is not None:
             _CYCLE_MAPS[key] = (windows, cache)
             while len(_CYCLE_MAPS) > CYCLE_MAPS_KEPT:
