@@ -1090,7 +1090,7 @@ def _cycle_key(prop: Propagator, T: float, K: int, offsets: FloatArray) -> str |
         blob = pickle.dumps((replace(model.scenario, aiding=None), model.formulation, model.states, prop.step,
                              prop.u.tolist(), [[src.name for src in g] for g in prop.groups], T, K,
                              offsets.tolist(), CYCLIC_DEGREES, CYCLIC_TOL, CYCLIC_MIN_WINDOW), protocol=4)
-    except (pickle.PicklingError, TypeError, AttributeError):
+    except Exception:       # whatever stops the fingerprint only stops the reuse
         return None
     return hashlib.sha256(blob).hexdigest()
 
@@ -1261,7 +1261,7 @@ def _run_cyclic(prop: Propagator, times: FloatArray, X: FloatArray, covs: list[F
             exact(range(win.lo, win.hi))
         weights = _lagrange(win.nodes, np.arange(win.lo, win.hi)) if win.nodes is not None else None
         for k in range(win.lo, win.hi):
-            maps = cache.get(k)
+            maps = cache.get(k) if win.nodes is not None else cache.pop(k)     # stepped ones are not kept
             if maps is None:
                 maps = [interp(st, cast(FloatArray, weights)[k - win.lo]) for st in win.table]
             one_cycle(k, maps)
