@@ -245,14 +245,15 @@ def start_worker(warm: Callable[..., object] | None = None, *args: Any) -> None:
         warm(*args)
 
 
-def end_executor(pool: "ProcessPoolExecutor", timeout: float = 5.0) -> None:
+def end_executor(pool: "ProcessPoolExecutor", timeout: float = 1.0) -> None:
     """Cancel the tasks of ``pool`` that have not started and end its worker
     processes now (SIGTERM, then SIGKILL after ``timeout`` s), joining them.
 
     Parameters
     ----------
     pool : ProcessPoolExecutor
-    timeout : float, s
+    timeout : float, s: the workers compute and hold nothing that needs a
+        clean end, so an interrupted run is not kept waiting on them
     """
     procs = list((getattr(pool, "_processes", None) or {}).values())   # shutdown() forgets them
     manager = getattr(pool, "_executor_manager_thread", None)
@@ -264,7 +265,8 @@ def end_executor(pool: "ProcessPoolExecutor", timeout: float = 5.0) -> None:
         p.join(timeout)
         if p.is_alive():
             p.kill()
-            p.join(timeout)
+    for p in procs:
+        p.join(5.0)
     # the pool's manager thread closes its wake-up pipe as it ends: joined here,
     # it cannot race the interpreter's exit hook writing to that pipe (EBADF)
     if manager is not None:
@@ -279,8 +281,9 @@ class ProcessPool:
     Parameters
     ----------
     warm : callable or None
-        Run once by each worker when it starts (see :func:`start_worker`),
-        with the arguments given to :meth:`get`.
+        Run once by this process before it starts workers, and once by each
+        worker when it starts (see :func:`start_worker`), with the arguments
+        given to :meth:`get`.
     """
 
     def __init__(self, warm: Callable[..., object] | None = None) -> None:
@@ -314,6 +317,11 @@ class ProcessPool:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
         self.shutdown()
+        if self.warm is not None:
+            # this process first, before any worker exists: a Ctrl-C then never
+            # lands in its loading of compiled code while it runs tasks beside
+            # the starting workers
+            self.warm(*warm_args)
         ctx = multiprocessing.get_context("spawn")
         self.executor = ProcessPoolExecutor(max_workers=k, mp_context=ctx, initializer=start_worker,
                                             initargs=(self.warm, *warm_args))

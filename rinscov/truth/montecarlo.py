@@ -219,6 +219,10 @@ def _get_pool(k: int, config: TruthConfig) -> ProcessPoolExecutor:
     shutdown_pool()
     ctx = multiprocessing.get_context("spawn")
     warm = config.replace(duration=config.output_interval)
+    # this process loads the compiled code first, before any worker exists: a
+    # Ctrl-C then never lands in its compilation (where it cannot be handled
+    # cleanly) while it runs runs beside the starting workers
+    simulate(warm)
     _pool = ProcessPoolExecutor(max_workers=k, mp_context=ctx, initializer=_start_worker, initargs=(warm,))
     _pool_size, _pool_pid = k, os.getpid()
     return _pool
