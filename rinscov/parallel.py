@@ -257,6 +257,12 @@ def end_executor(pool: "ProcessPoolExecutor", timeout: float = 1.0) -> None:
     """
     procs = list((getattr(pool, "_processes", None) or {}).values())   # shutdown() forgets them
     manager = getattr(pool, "_executor_manager_thread", None)
+    calls = getattr(pool, "_call_queue", None)
+    if calls is not None:
+        # tasks still in the pipe to workers that are about to die: the queue's
+        # feeder thread would wait for room for ever, and with it the pool's
+        # manager thread and the interpreter's exit (multiprocessing's remedy)
+        calls.cancel_join_thread()
     pool.shutdown(wait=False, cancel_futures=True)
     for p in procs:
         if p.is_alive():
@@ -271,6 +277,11 @@ def end_executor(pool: "ProcessPoolExecutor", timeout: float = 1.0) -> None:
     # it cannot race the interpreter's exit hook writing to that pipe (EBADF)
     if manager is not None:
         manager.join(timeout)
+        if manager.is_alive():
+            # still stuck: the interpreter's exit would join it without a
+            # timeout; its workers are dead, so let the exit go on without it
+            from concurrent.futures import process as _process
+            getattr(_process, "_threads_wakeups", {}).pop(manager, None)
 
 
 class ProcessPool:
