@@ -27,7 +27,8 @@ the cores found free.  ``workers`` (by default the usable cores) is an upper
 bound, reduced (down to 1: serial) when the work does not pay for the start-up.
 The workers are started once per process and reused by the next Monte
 Carlo with the same number of workers (:func:`shutdown_pool`, called at
-exit, ends them); while they start, this process runs runs itself.  Results
+exit, ends them); this process only waits for them (so that Ctrl-C ends
+it at once; the start-up is therefore not overlapped).  Results
 are in run order and bit-for-bit those of a serial run.
 
 Interruption: on any exception while local processes run (Ctrl-C, SIGTERM
@@ -219,10 +220,6 @@ def _get_pool(k: int, config: TruthConfig) -> ProcessPoolExecutor:
     shutdown_pool()
     ctx = multiprocessing.get_context("spawn")
     warm = config.replace(duration=config.output_interval)
-    # this process loads the compiled code first, before any worker exists: a
-    # Ctrl-C then never lands in its compilation (where it cannot be handled
-    # cleanly) while it runs runs beside the starting workers
-    simulate(warm)
     _pool = ProcessPoolExecutor(max_workers=k, mp_context=ctx, initializer=_start_worker, initargs=(warm,))
     _pool_size, _pool_pid = k, os.getpid()
     return _pool
@@ -240,11 +237,11 @@ atexit.register(shutdown_pool)
 
 
 def _run_pool(tasks: list[_Task], k: int, collect: Callable[[int, _RunOutput], None]) -> None:
-    """Run ``tasks`` on the ``k`` workers; this process runs runs too until a
-    worker has returned one (the workers are then started)."""
+    """Run ``tasks`` on the ``k`` workers.  This process only waits for them
+    (interruptible at once: a run here could not be cut short by Ctrl-C, and
+    an interrupt in its compiled code did not always end cleanly)."""
     global _pool, _pool_size, _pool_warm
     pool = _get_pool(k, tasks[0][1])
-    warm = _pool_warm
     pending: set[Future[tuple[int, _RunOutput]]] = set()
     nxt = 0
     try:
@@ -252,15 +249,10 @@ def _run_pool(tasks: list[_Task], k: int, collect: Callable[[int, _RunOutput], N
             while nxt < len(tasks) and len(pending) < 2 * k:
                 pending.add(pool.submit(_task, tasks[nxt]))
                 nxt += 1
-            if not warm and nxt < len(tasks):
-                collect(*_task(tasks[nxt]))          # one run here while the workers start
-                nxt += 1
-                finished, pending = wait(pending, timeout=0, return_when=FIRST_COMPLETED)
-            else:
-                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
             for f in finished:
                 collect(*f.result())
-                warm = _pool_warm = True
+                _pool_warm = True
     except BaseException:
         _pool, _pool_size, _pool_warm = None, 0, False
         _end_pool(pool)
