@@ -133,14 +133,16 @@ def free_cores(n_cpus: int, interval: float = 0.1) -> float:
     return min(float(n_cpus), max(1.0, n_cpus * (i1 - i0) / (t1 - t0)))
 
 
-def parallel_seconds(n_runs: int, run_s: float, k: int, cores: float, start_s: float) -> float:
+def parallel_seconds(n_runs: int, run_s: float, k: int, cores: float, start_s: float,
+                     overlap: bool = True) -> float:
     """Estimated wall time of ``n_runs`` tasks of ``run_s`` s each on ``k``
     worker processes sharing ``cores`` free cores.
 
-    While the workers start (``start_s`` s; 0 for a started pool) this
-    process runs tasks itself (the ``k + 1`` processes share the cores); the
-    rest go to the ``k`` workers, in rounds of ``k`` tasks, each round slowed
-    by ``k / cores`` when the workers outnumber the cores.
+    The tasks go to the ``k`` workers in rounds of ``k`` tasks, each round
+    slowed by ``k / cores`` when the workers outnumber the cores.  While the
+    workers start (``start_s`` s; 0 for a started pool) this process either
+    runs tasks itself (``overlap``: the ``k + 1`` processes share the cores)
+    or only waits (the start-up is then added in full, slowed as a round).
 
     Parameters
     ----------
@@ -154,14 +156,16 @@ def parallel_seconds(n_runs: int, run_s: float, k: int, cores: float, start_s: f
         Free cores.
     start_s : float
         Start-up of the workers, s.
+    overlap : bool
+        Whether this process runs tasks while its workers start.
 
     Returns
     -------
     float, s
     """
     slow = max(1.0, k / cores)
-    if start_s <= 0:
-        return math.ceil(n_runs / k) * run_s * slow
+    if start_s <= 0 or not overlap:
+        return (max(start_s, 0.0) + math.ceil(n_runs / k) * run_s) * slow
     share = min(1.0, cores / (k + 1))               # of a core, while the k workers start
     own = min(n_runs, math.floor(start_s / run_s))  # tasks done here meanwhile
     return max(start_s, own * run_s) / share + math.ceil((n_runs - own) / k) * run_s * slow
@@ -170,7 +174,7 @@ def parallel_seconds(n_runs: int, run_s: float, k: int, cores: float, start_s: f
 def choose_workers(n_runs: int, run_s: float, workers: int | None = None, n_cpus: float | None = None,
                    start_s: float | None = None, ready: Callable[[int], bool] = lambda k: False,
                    start_default: float = 1.0, payoff: float = 0.9,
-                   free: Callable[[int], float] = free_cores) -> int:
+                   free: Callable[[int], float] = free_cores, overlap: bool = True) -> int:
     """Number of worker processes for ``n_runs`` tasks of ``run_s`` s each
     (1: serially in this process).
 
@@ -203,6 +207,9 @@ def choose_workers(n_runs: int, run_s: float, workers: int | None = None, n_cpus
         Fraction of the serial wall time the processes must beat.
     free : callable
         ``free(n_cpus)``: the cores found idle (:func:`free_cores`).
+    overlap : bool
+        Whether this process runs tasks while its workers start
+        (:func:`parallel_seconds`).
 
     Returns
     -------
@@ -216,7 +223,7 @@ def choose_workers(n_runs: int, run_s: float, workers: int | None = None, n_cpus
         k_best, t_best = 1, serial
         for k in range(2, bound + 1):
             s = start_s if start_s is not None else (0.0 if ready(k) else start_default)
-            t = parallel_seconds(n_runs, run_s, k, cores, s)
+            t = parallel_seconds(n_runs, run_s, k, cores, s, overlap)
             if t < t_best:
                 k_best, t_best = k, t
         return k_best if t_best < payoff * serial else 1

@@ -78,6 +78,8 @@ def test_worker_rule():
     # started workers cost nothing to start: less work pays
     assert choose(4, 0.1, 2, cpus=2, start_s=start) == 1
     assert choose(4, 0.1, 2, cpus=2, start_s=0.0) == 2
+    # this process only waits while its workers start: the start-up is never hidden
+    assert montecarlo.parallel_seconds(2, big, 2, 2.0, start) >= start + big
     # the estimate never beats serial by less than the margin
     for n, k, c in ((8, 2, 2.0), (3, 2, 2.0), (8, 4, 1.5)):
         t = montecarlo.parallel_seconds(n, big, k, c, start)

@@ -174,7 +174,11 @@ def _free_cores(cpus: int, interval: float = 0.1) -> float:
     return parallel.free_cores(cpus, interval)
 
 
-parallel_seconds = parallel.parallel_seconds
+def parallel_seconds(n_runs: int, run_s: float, k: int, cores: float, start_s: float) -> float:
+    """Estimated wall time of ``n_runs`` runs on ``k`` workers
+    (:func:`rinscov.parallel.parallel_seconds`; this process only waits
+    while they start)."""
+    return parallel.parallel_seconds(n_runs, run_s, k, cores, start_s, overlap=False)
 
 
 def choose_workers(n_runs: int, run_s: float, workers: int | None = None, cpus: float | None = None,
@@ -196,7 +200,7 @@ def choose_workers(n_runs: int, run_s: float, workers: int | None = None, cpus: 
     """
     return parallel.choose_workers(n_runs, run_s, workers, n_cpus=cpus, start_s=start_s, ready=_pool_ready,
                                    start_default=START_SECONDS, payoff=PAYOFF,
-                                   free=lambda n: _free_cores(n))
+                                   free=lambda n: _free_cores(n), overlap=False)
 
 
 # the worker processes, started at the first parallel Monte Carlo and reused by the next ones
