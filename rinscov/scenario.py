@@ -813,3 +813,28 @@ class Scenario:
         if self.duration - t[-1] > 1e-9 * self.duration:
             t = np.append(t, self.duration)
         return cast(FloatArray, t)      # float64 (numpy's hints say floating)
+
+
+def with_duration(sc: Scenario, duration: float) -> Scenario:
+    """``sc`` run for ``duration`` s instead (a ``--duration`` override).
+
+    A shorter run drops the navigation phases that would start at or after
+    its end: they are never reached.  (A scenario whose own phases start
+    after its own end is refused when it is made: that file contradicts
+    itself.)
+
+    Parameters
+    ----------
+    sc : Scenario
+    duration : float, s
+
+    Returns
+    -------
+    Scenario
+    """
+    from dataclasses import replace
+    nav = sc.navigation
+    kept = tuple(p for p in nav.phases if p.start < duration) or nav.phases[:1]
+    if len(kept) != len(nav.phases):
+        nav = replace(nav, phases=kept)
+    return replace(sc, duration=float(duration), navigation=nav)

@@ -12,7 +12,7 @@ import math
 from collections.abc import Callable
 from typing import Any
 
-from .scenario import Scenario, ScenarioError
+from .scenario import Scenario, ScenarioError, with_duration
 from .truth.config import TruthConfig
 
 DEFAULT_RATE_HZ = 100.0
@@ -40,6 +40,8 @@ def config_from_scenario(sc: Scenario, sample_rate: float | None = None, noise: 
     # whole numbers of samples and of output intervals
     out = max(round(out * rate), 1) / rate
     dur = math.floor(dur / out + 1e-9) * out
+    if dur < sc.duration:
+        sc = with_duration(sc, dur)          # the damping phases after the end are not reached
     return TruthConfig.from_scenario(sc, duration=dur, sample_rate=rate, output_interval=out, seed=seed,
                                      noise=noise)
 
