@@ -40,7 +40,7 @@ from rinscov.imu import ImuErrors, SensorErrors
 from rinscov.io import load
 from rinscov.linear.errormodel import ErrorModel
 from rinscov.linear.propagate import propagate_scenario, run
-from rinscov.scenario import Scenario, VehicleMotion
+from rinscov.scenario import Scenario, VehicleMotion, with_duration
 from rinscov.simulation import config_from_scenario
 from rinscov.truth.crosscheck import cross_check
 from rinscov.truth.simulate import simulate
@@ -370,3 +370,22 @@ def test_builtin_marine_scenarios_match_truth(name):
     sc = replace(sc, duration=2 * 3600.0, aiding=None)
     _, lin = _matches_truth(sc)
     assert np.max(np.abs(lin.y[:, :2])) > 20.0
+
+
+def test_a_shorter_run_drops_the_phases_it_never_reaches():
+    """ship_joint_switching is EM-log damped up to 24 h like ship_joint_em_log
+    (the other designs unused until then): run for 1 h, both models give
+    the same errors for the two files; a run to 25 h keeps two phases."""
+    sw = load(model("scenarios", "ship_joint_switching.toml"))
+    em = load(model("scenarios", "ship_joint_em_log.toml"))
+    assert sw.navigation.modes == ("external", "undamped", "external", "internal")
+    assert with_duration(sw, 25 * 3600.0).navigation.modes == ("external", "undamped")
+    with pytest.raises(RinscovError, match="phase"):         # the file itself may not do it
+        replace(sw, duration=3600.0)
+    t = np.arange(0.0, 3600.0 + 1e-9, 600.0)
+    a = propagate_scenario(with_duration(sw, 3600.0), times=t, covariance=False).y
+    b = propagate_scenario(with_duration(em, 3600.0), times=t, covariance=False).y
+    assert np.array_equal(a, b) and np.max(np.abs(a[:, :2])) > 10.0
+    ta = simulate(config_from_scenario(sw, sample_rate=10.0, noise=False, duration=3600.0)).states
+    tb = simulate(config_from_scenario(em, sample_rate=10.0, noise=False, duration=3600.0)).states
+    assert np.array_equal(ta, tb)
