@@ -23,7 +23,7 @@ import pytest
 
 from rinscov import simulation
 from rinscov.linear import budget
-from rinscov.report import paper
+from rinscov.report import paper, ship
 from rinscov.truth import montecarlo
 
 from conftest import ROOT
@@ -42,6 +42,8 @@ def results():
         mp.setattr(montecarlo, "monte_carlo", functools.partial(montecarlo.monte_carlo, workers=1))
         mp.setattr(budget, "reproduction_table", functools.partial(budget.reproduction_table, latitudes_deg=(30.0,)))
         mp.setattr(simulation, "truth_of_scenario", short_truth)
+        mp.setattr(ship, "TRUTH_HOURS", 1.0)         # the ships' truth runs: 1 h at 2 Hz, here
+        mp.setattr(ship, "TRUTH_RATE_HZ", 2.0)
         return paper.compute()
 
 

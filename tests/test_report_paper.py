@@ -11,8 +11,9 @@ from rinscov.report import paper
 from browser import chromium_path
 
 # The report build (~90 s) is the slowest fixture: make test runs it, make
-# test-floors (library floors, not the report's numbers) does not.
-pytestmark = pytest.mark.slow
+# test-floors (library floors, not the report's numbers) does not; one test
+# process builds it for these tests and test_wheel.py (pytest-xdist --dist loadgroup).
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("paper_report")]
 
 
 @pytest.fixture(scope="module")
@@ -41,6 +42,25 @@ def test_linear_and_truth_agree_over_72h(report):
     assert len(agr["rows"]) == 25           # 5 scenarios x 5 quantities
     for r in agr["rows"]:
         assert r[5] <= r[6] and r[7] == "ok", r
+
+
+def test_ship_section(report):
+    """The joint scheme on a ship: every built-in marine scenario agrees with
+    the 72 h truth by the paper scenarios' rule, and the single-vs-joint
+    table holds the three damping modes of the same ship."""
+    d, html = report
+    agr = json.load(open(os.path.join(d, "tables", "ship_agreement.json")))
+    assert len(agr["rows"]) == 30           # 6 scenarios x 5 quantities
+    assert "72 h" in agr["title"]
+    for r in agr["rows"]:
+        assert r[5] <= r[6] and r[7] == "ok", r
+    cmp_ = json.load(open(os.path.join(d, "tables", "ship_comparison.json")))
+    assert [r[0] for r in cmp_["rows"]] == ["undamped", "internal damping", "EM-log damping"]
+    for r in cmp_["rows"]:
+        assert r[3] == pytest.approx(r[1] / r[2]) and r[6] == pytest.approx(r[4] / r[5])
+    page = open(html).read()
+    assert "The joint scheme on a ship" in page
+    assert "ship_single_vs_joint.png" in page and "ship_linear_vs_truth.png" in page
 
 
 def test_markdown_holds_every_table(report):

@@ -54,6 +54,7 @@ if TYPE_CHECKING:
     from ..linear.budget import BudgetResult
     from ..scenario import Scenario
     from ..schemes import JointSchedule, Scheme
+    from .ship import TruthRuns as ShipRuns
 
 PACKAGE = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 MODELS = str(builtin.models_dir())
@@ -121,7 +122,7 @@ CACHE_FORMAT, CACHE_VERSION = "rinscov-report-cache", 1
 MANIFEST_FORMAT, MANIFEST_VERSION = "rinscov-report-manifest", 2
 RESULT_KEYS = frozenset(("version", "created", "stage_seconds", "equations", "quadrature", "numeric_checks",
                          "linear", "budgets", "reproduction", "sensitivity", "truth", "linear_at_truth",
-                         "monte_carlo", "beyond", "settings", "compute_seconds"))
+                         "monte_carlo", "beyond", "ship", "settings", "compute_seconds"))
 
 
 def _cache_types() -> dict[str, type[Any]]:
@@ -440,8 +441,32 @@ def _sensitivity(scenarios: Mapping[str, "Scenario"]) -> list[list[object]]:
 
 
 def compute(progress: Callable[[str], object] | None = None) -> dict[str, Any]:
-    """Every number of the paper report (a dict of plain data)."""
+    """Every number of the paper report (a dict of plain data).
+
+    The ships' truth runs (:mod:`rinscov.report.ship`, minutes of CPU) start
+    first on worker processes, when they pay, and run beside everything
+    else; they are collected at the end."""
     stage = progress or (lambda name: None)
+    from . import ship
+    runs = ship.TruthRuns(ship.TRUTH_SCENARIOS) if _truth_available() else None
+    try:
+        return _compute(stage, runs)
+    except BaseException:
+        if runs is not None:
+            runs.cancel()
+        raise
+
+
+def _truth_available() -> bool:
+    try:
+        from .. import simulation  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _compute(stage: Callable[[str], object], runs: "ShipRuns | None") -> dict[str, Any]:
+    from . import ship
     scenarios = {k: cast("Scenario", load(_scenario_path(k))) for k in SCENARIOS}     # scenario files
     res: dict[str, Any] = {"version": __version__, "created": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())}
     t0 = time.perf_counter()
@@ -468,6 +493,8 @@ def compute(progress: Callable[[str], object] | None = None) -> dict[str, Any]:
     res["beyond"] = _beyond(scenarios)
     timing["beyond"] = time.perf_counter() - t0
     timing["truth"] = time.perf_counter() - t0
+    res["ship"] = ship.compute(runs)
+    timing["ship"] = time.perf_counter() - t0
     stage("truth simulation")
     res["settings"] = {k: _settings_of(sc) for k, sc in scenarios.items()}
     res["compute_seconds"] = time.perf_counter() - t0
@@ -514,10 +541,17 @@ MC_RUNS, MC_HOURS, MC_RATE_HZ, MC_SEED = 60, 24.0, 10.0, 2026
 def _monte_carlo(scenarios: Mapping[str, "Scenario"]) -> list[list[object]]:
     """Monte Carlo of the truth simulator (errors drawn with the stated values
     as sigmas, plus the noises) against the linear covariance at 24 h."""
+    from ..truth.montecarlo import monte_carlo, shutdown_pool
+    try:
+        return _monte_carlo_rows(scenarios, monte_carlo)
+    finally:
+        shutdown_pool()         # the report starts other workers later: none left idle meanwhile
+
+
+def _monte_carlo_rows(scenarios: Mapping[str, "Scenario"], monte_carlo: Callable[..., Any]) -> list[list[object]]:
     from ..linear.propagate import propagate_scenario
     from ..simulation import config_from_scenario
     from ..truth.consistency import nees
-    from ..truth.montecarlo import monte_carlo
     rows = []
     for key in ("6pos_imu1", "joint_paper"):
         sc = scenarios[key]
@@ -692,6 +726,10 @@ def _figures(res: Mapping[str, Any], directory: str) -> dict[str, Figure]:
                         "horizontal 1-sigma (n mile)", title="1-sigma horizontal position error (errors as sigmas)")
     add("sigma_position", fig, "1-sigma horizontal position error with the paper's values taken as sigmas "
         "(random constants plus the white noises).")
+    if res.get("ship"):
+        from . import ship
+        for name, (f, caption) in ship.figures(res["ship"]).items():
+            add(name, f, caption)
     return figs
 
 
@@ -736,6 +774,8 @@ def _tables(res: Mapping[str, Any]) -> dict[str, Table]:
             note="Sensor constants drawn from normal distributions with the stated values as sigmas (signs "
                  "random), white noises at the sample rate; NEES of the E/N error against the linear 2x2 "
                  "covariance, chi-square bounds of its mean.")
+    if res.get("ship"):
+        T.update(_ship_tables(res["ship"]))
     rows = []
     for key, s in res["settings"].items():
         rows.append([LABELS[key], s["kind"], f"{s['latitude_deg']:.4g}", f"{s['longitude_deg']:.4g}",
@@ -776,29 +816,42 @@ def _budget_table(key: str, b: "BudgetResult") -> Table:
                       "as sigmas (variances add up).")
 
 
+def _ship_tables(S: Mapping[str, Any]) -> dict[str, Table]:
+    from . import ship
+    T = {"ship_comparison": Table(
+        "ship_comparison", "The ship at 15 kn in a seaway: 72 h horizontal position error (n mile), one RINS "
+        "against the joint scheme, per damping mode",
+        ["damping", f"{ship.SINGLE}: largest det. up to 72 h", f"{ship.JOINT}: largest det. up to 72 h",
+         "ratio (det.)", f"{ship.SINGLE}: 1-sigma at 72 h", f"{ship.JOINT}: 1-sigma at 72 h", "ratio (1-sigma)"],
+        S["comparison"]["rows"],
+        note="Linear model, the built-in files ship_joint_undamped / _internal / _em_log.toml; the single RINS is "
+             "the same ship with IMU 1 alone on models/schemes/six_position.toml. Deterministic: the stated values "
+             "with their signs; 1-sigma: the values as sigmas plus the noises (with the log's noise and sea "
+             "current under EM-log damping).")}
+    if S.get("truth"):
+        hours = max(float(v["t"][-1]) for v in S["truth"].values()) / HOUR
+        T["ship_agreement"] = Table(
+            "ship_agreement", f"Linear model against the nonlinear truth at sea (deterministic errors, {hours:g} h, "
+            f"truth at {S['truth_rate_hz']:g} Hz)",
+            ["scenario", "quantity", f"linear at {hours:g} h", f"truth at {hours:g} h", "max |truth|",
+             "max |truth - linear|", "tolerance", "result"],
+            ship.agreement_rows(S["truth"], S["linear_at_truth"], lambda k: k, AGREEMENT_RTOL, AGREEMENT_ATOL),
+            note="Every built-in marine scenario (ship_joint_fixes.toml is the undamped ship with fixes, which "
+                 "only the Kalman analysis uses; the submarine's DVL updates likewise: compared unaided). "
+                 "Tolerance as for the paper scenarios; every output minute compared.")
+    return T
+
+
 AGREEMENT_RTOL = 0.01            # issue: 1 % of the error ...
 AGREEMENT_ATOL = {"m": 10.0, "arcsec": 0.05}    # ... or 10 m / 0.05 arcsec, whichever is larger
 
 
 def _agreement_rows(res: Mapping[str, Any]) -> list[list[object]]:
-    """Over the whole run: largest |truth|, largest |truth - linear|, the
-    tolerance max(1 % of the largest error, absolute floor), and the verdict."""
-    rows = []
-    for key, T in res["truth"].items():
-        if key.endswith("/30min"):
-            continue
-        yl = res["linear_at_truth"][key]
-        for name, idx, scale, unit in (("east position", 0, 1.0, "m"), ("north position", 1, 1.0, "m"),
-                                       ("east attitude", 6, 1 / earth.ARCSEC, "arcsec"),
-                                       ("north attitude", 7, 1 / earth.ARCSEC, "arcsec"),
-                                       ("heading", 8, 1 / earth.ARCSEC, "arcsec")):
-            tr, li = T["y"][:, idx] * scale, yl[:, idx] * scale
-            big = float(np.max(np.abs(tr)))
-            diff = float(np.max(np.abs(tr - li)))
-            tol = max(AGREEMENT_RTOL * big, AGREEMENT_ATOL[unit])
-            rows.append([LABELS[key], f"{name} ({unit})", float(li[-1]), float(tr[-1]), big, diff, tol,
-                         "ok" if diff <= tol else "FAIL"])
-    return rows
+    """The paper scenarios' 72 h runs by the rule of
+    :func:`rinscov.report.ship.agreement_rows`."""
+    from .ship import agreement_rows
+    truth = {k: v for k, v in res["truth"].items() if not k.endswith("/30min")}
+    return agreement_rows(truth, res["linear_at_truth"], lambda k: LABELS[k], AGREEMENT_RTOL, AGREEMENT_ATOL)
 
 
 def _headline(res: Mapping[str, Any]) -> Table:
@@ -859,6 +912,38 @@ def render(res: Mapping[str, Any], directory: str,
     if "agreement" in T:
         sections.append(Section("Linear model against the nonlinear truth",
                                 [T["agreement"]] + ([T["monte_carlo"]] if "monte_carlo" in T else [])))
+    if "ship_comparison" in T:
+        from .ship import TRUTH_SCENARIOS
+        S = res["ship"]
+        rows = cast(list[list[Any]], S["comparison"]["rows"])
+        lo, hi = min(float(r[3]) for r in rows), max(float(r[3]) for r in rows)
+        sec: list[Any] = [
+            "The paper analyses a still IMU at a fixed point. At sea a ship runs its RINS under way, damped, and "
+            "with its log feeding the loops. Here the ship of the built-in files (15 kn on 045 deg at 30.5 N, "
+            "yaw, pitch and roll of a seaway) runs the joint scheme and, for comparison, one RINS (IMU 1 on the "
+            "6-position scheme): free inertial, with the internal damping network, and damped by its EM log "
+            "with the log's scale, alignment and bias errors and the sea current.",
+            T["ship_comparison"], figs["ship_single_vs_joint"],
+            f"The joint scheme's advantage survives damping and the log: one RINS errs {lo:.1f} to {hi:.1f} times "
+            "more than the joint scheme in every mode (largest deterministic error up to 72 h). Damping removes "
+            "the Schuler and Foucault ringing, not the position drift that the gyro drift left by the modulation "
+            "drives (the joint scheme's residual z-gyro biases, the single scheme's asymmetric scale factor): a "
+            "drift eps makes the position grow at R eps in every mode (docs/damping.md)."]
+        k1, k2, w_s = S["comparison"]["external_gains"]
+        if k2 == 0.0:
+            by_mode = {r[0]: r for r in rows}
+            und, ext = by_mode.get("undamped"), by_mode.get("EM-log damping")
+            if und is not None and ext is not None:
+                moved = max(abs(float(ext[i]) / float(und[i]) - 1.0) for i in (1, 2, 4, 5))
+                sec.append(f"The EM log's errors (scale, alignment, bias, sea current, noise) move these 72 h "
+                           f"numbers by at most {100 * moved:.1f} %: with the damped loop's natural period at "
+                           f"the Schuler period (k2 = 0, k1 = {k1:.2e} /s) a reference velocity error r leaves "
+                           f"a bounded position error k1 r / w_s^2 = {k1 / w_s ** 2:.0f} s x r, not a growing "
+                           "one (docs/damping.md).")
+        if "ship_agreement" in T:
+            sec += [f"The linear model at sea against the nonlinear truth, every built-in marine scenario "
+                    f"({', '.join(TRUTH_SCENARIOS)}).", T["ship_agreement"], figs["ship_linear_vs_truth"]]
+        sections.append(Section("The joint scheme on a ship", sec))
     if res.get("beyond"):
         B = res["beyond"]
         sections.append(Section("Beyond the paper", [
