@@ -13,6 +13,9 @@ STAMP := $(VENV)/.installed-stamp
 # One BLAS thread: the error models multiply 9..69-square matrices, where
 # OpenBLAS threads only fight over the two cores (1.7x slower measured)
 export OPENBLAS_NUM_THREADS ?= 1
+# Test processes (pytest-xdist): the machine's two cores
+TEST_JOBS ?= 2
+PYTEST_JOBS := -n $(TEST_JOBS) --dist loadgroup
 
 $(STAMP): setup.cfg pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -24,7 +27,7 @@ test: $(STAMP)
 	$(BIN)/lint-imports
 	$(BIN)/ruff check rinscov tests scripts
 	$(BIN)/mypy
-	$(BIN)/python -m pytest --durations=20
+	$(BIN)/python -m pytest $(PYTEST_JOBS) --durations=20
 
 # Every install_requires entry at exactly its floor (constraints/floors.txt);
 # the test extras take what fits.
@@ -42,7 +45,7 @@ $(FLOORS_STAMP): setup.cfg pyproject.toml constraints/floors.txt
 # libraries; they run in make test.
 test-floors: $(FLOORS_STAMP)
 	$(FLOORS_BIN)/lint-imports
-	$(FLOORS_BIN)/python -m pytest -m "not slow" --durations=20
+	$(FLOORS_BIN)/python -m pytest $(PYTEST_JOBS) -m "not slow" --durations=20
 
 report: $(STAMP)
 	$(BIN)/rinscov report paper

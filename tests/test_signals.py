@@ -43,9 +43,11 @@ sys.exit(main(sys.argv[1:]))
 # the command line, the machine counted as idle: the worker rule then depends on the work only
 # (6 runs x 12 h at 100 Hz of two IMUs pay for two workers), not on what else runs meanwhile
 IDLE_MACHINE = """
-import sys
+import faulthandler, signal, sys
 from rinscov.truth import montecarlo
 from rinscov.cli.main import main
+
+faulthandler.register(signal.SIGUSR1, all_threads=True)     # the test asks where it is stuck
 
 montecarlo._free_cores = lambda cpus, interval=0.1: float(cpus)
 if __name__ == "__main__":
@@ -137,7 +139,16 @@ def test_interrupted_monte_carlo_ends_its_workers(how, tmp_path):
             proc.send_signal(signal.SIGTERM)              # to the parent only
         else:
             os.killpg(proc.pid, signal.SIGINT)            # Ctrl-C: the whole process group
-        _, err = proc.communicate(timeout=10)
+        try:
+            _, err = proc.communicate(timeout=10)
+        except subprocess.TimeoutExpired:
+            states = {p.pid: (p.status() if _alive(p) else "ended") for p in everyone}
+            proc.send_signal(signal.SIGUSR1)              # the driver prints the stack of every thread
+            time.sleep(1.0)
+            os.killpg(proc.pid, signal.SIGKILL)
+            _, err = proc.communicate()
+            (tmp_path / "stacks.txt").write_text(f"children {states}\n{err}")      # kept by pytest for a while
+            pytest.fail(f"not ended 10 s after the signal; children {states}; stacks:\n{err}")
         _, alive = psutil.wait_procs(everyone, timeout=max(0.5, 10 - (time.monotonic() - t0)))
     finally:
         if proc.poll() is None:

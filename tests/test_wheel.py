@@ -18,7 +18,9 @@ import pytest
 
 from conftest import ROOT
 
-pytestmark = pytest.mark.slow
+# one test process builds the paper report and the wheel (their fixtures are
+# per session) when the suite runs on several (pytest-xdist --dist loadgroup)
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("paper_report")]
 
 
 def _run(cmd, cwd, timeout=900):
