@@ -276,6 +276,18 @@ class Navigation:
             raise DampingError("navigation internal/external/azimuth must be InternalNetwork/ExternalDamping/"
                                "AzimuthDamping")
 
+    def until(self, end: float) -> "Navigation":
+        """The timeline of a run that ends at ``end`` s: the phases that
+        start at or after it (never reached) dropped.
+
+        Parameters
+        ----------
+        end : float, s
+        """
+        from dataclasses import replace
+        kept = tuple(p for p in self.phases if p.start < end) or self.phases[:1]
+        return self if len(kept) == len(self.phases) else replace(self, phases=kept)
+
     @property
     def modes(self) -> tuple[str, ...]:
         """The horizontal mode of each phase."""

@@ -819,9 +819,10 @@ def with_duration(sc: Scenario, duration: float) -> Scenario:
     """``sc`` run for ``duration`` s instead (a ``--duration`` override).
 
     A shorter run drops the navigation phases that would start at or after
-    its end: they are never reached.  (A scenario whose own phases start
-    after its own end is refused when it is made: that file contradicts
-    itself.)
+    its end (:meth:`rinscov.damping.Navigation.until`): they are never
+    reached.  (A scenario whose own phases start after its own end is
+    refused when it is made: that file contradicts itself.)  The other
+    checks stand, those of the aiding among them.
 
     Parameters
     ----------
@@ -833,8 +834,4 @@ def with_duration(sc: Scenario, duration: float) -> Scenario:
     Scenario
     """
     from dataclasses import replace
-    nav = sc.navigation
-    kept = tuple(p for p in nav.phases if p.start < duration) or nav.phases[:1]
-    if len(kept) != len(nav.phases):
-        nav = replace(nav, phases=kept)
-    return replace(sc, duration=float(duration), navigation=nav)
+    return replace(sc, duration=float(duration), navigation=sc.navigation.until(duration))

@@ -10,9 +10,10 @@ damping ratio and order) vertical channel.
 """
 import math
 from collections.abc import Callable
+from dataclasses import replace
 from typing import Any
 
-from .scenario import Scenario, ScenarioError, with_duration
+from .scenario import Scenario, ScenarioError
 from .truth.config import TruthConfig
 
 DEFAULT_RATE_HZ = 100.0
@@ -41,7 +42,7 @@ def config_from_scenario(sc: Scenario, sample_rate: float | None = None, noise: 
     out = max(round(out * rate), 1) / rate
     dur = math.floor(dur / out + 1e-9) * out
     if dur < sc.duration:
-        sc = with_duration(sc, dur)          # the damping phases after the end are not reached
+        sc = replace(sc, navigation=sc.navigation.until(dur))     # the phases after the end are not reached
     return TruthConfig.from_scenario(sc, duration=dur, sample_rate=rate, output_interval=out, seed=seed,
                                      noise=noise)
 

@@ -58,9 +58,10 @@ def test_ship_section(report):
     assert [r[0] for r in cmp_["rows"]] == ["undamped", "internal damping", "EM-log damping"]
     for r in cmp_["rows"]:
         assert r[3] == pytest.approx(r[1] / r[2]) and r[6] == pytest.approx(r[4] / r[5])
-    page = open(html).read()
-    assert "The joint scheme on a ship" in page
-    assert "ship_single_vs_joint.png" in page and "ship_linear_vs_truth.png" in page
+    assert "The joint scheme on a ship" in open(html).read()
+    md = open(os.path.join(d, "report.md")).read()
+    for fig in ("ship_single_vs_joint.png", "ship_linear_vs_truth.png"):
+        assert f"]({fig})" in md and os.path.getsize(os.path.join(d, fig)) > 10_000
 
 
 def test_markdown_holds_every_table(report):

@@ -437,10 +437,13 @@ def _linear_sigma(sc: "Scenario", duration: float, path: str) -> "tuple[Any, str
     """The linear model's output variances (9,) at ``duration`` and a note,
     or (None, why not and the command that gives them) when the propagation
     is not cheap (:data:`LINEAR_CHEAP_OPERATIONS`)."""
+    from dataclasses import replace
+
     from .. import worksize
     from ..linear.propagate import propagate_scenario
     from ..scenario import with_duration
-    lin = with_duration(sc, duration) if duration != sc.duration else sc
+    # the propagation ignores the aiding (whose fixes may lie beyond a shorter run)
+    lin = with_duration(replace(sc, aiding=None), duration) if duration != sc.duration else sc
     work = worksize.linear_work(lin, n_outputs=1, keep_covariance=False)
     if work.operations > LINEAR_CHEAP_OPERATIONS:
         how = f"rinscov propagate {path} --times {duration:g}s"
