@@ -36,6 +36,25 @@ def test_headline_and_reproduction(report):
     assert all(r[4] == "equal" for r in eq["rows"])
 
 
+def test_headline_says_plainly_what_is_not_reproduced(report):
+    """Before any figure: the paper's 2.3 / 0.7 is not reproduced at the files'
+    30.5 deg N, with rinscov's numbers; and the cases the text cites are rows
+    of the sensitivity table."""
+    d, html = report
+    page = open(html).read()
+    head = page[:page.index("<img")]
+    assert "Not reproduced at the paper's settings" in head and "30.5 deg N" in head
+    rows = {r[0]: r for r in json.load(open(os.path.join(d, "tables", "headline.json")))["rows"]}
+    assert f"gives {rows['6-position, IMU 1'][2]:.1f} n mile for one RINS" in head
+    assert f"and {rows['joint, policy paper'][2]:.1f} n mile for the joint scheme" in head
+    sens = {r[0]: r for r in json.load(open(os.path.join(d, "tables", "sensitivity.json")))["rows"]}
+    for case in ("latitude 10", "full-difference, latitude 18"):
+        assert case in sens
+        assert f"{sens[case][1]:.1f} / {sens[case][3]:.2f} n mile" in head
+    # one RINS reaches the paper's 2.3 n mile near 18 deg with a full difference (docs/reproduction.md)
+    assert abs(sens["full-difference, latitude 18"][1] - 2.3) < 0.1
+
+
 def test_linear_and_truth_agree_over_72h(report):
     d, _ = report
     agr = json.load(open(os.path.join(d, "tables", "agreement.json")))

@@ -399,6 +399,10 @@ def _variant(sc: "Scenario", what: str) -> "Scenario":
 
     def imus(fn: Callable[["ImuErrors"], "ImuErrors"]) -> "Scenario":
         return replace(sc, imus=tuple(fn(i) for i in sc.imus))
+    if ", " in what:            # several changes, applied in turn
+        for part in what.split(", "):
+            sc = _variant(sc, part)
+        return sc
     if what == "base":
         return sc
     if what == "full-difference":
@@ -420,7 +424,7 @@ def _variant(sc: "Scenario", what: str) -> "Scenario":
 
 
 SENSITIVITY = ("base", "full-difference", "z-gyro bias negative", "asymmetry negative", "misalignments negative",
-               "accelerometer noise x10", "latitude 10", "latitude 18")
+               "accelerometer noise x10", "latitude 10", "latitude 18", "full-difference, latitude 18")
 
 
 def _sensitivity(scenarios: Mapping[str, "Scenario"]) -> list[list[object]]:
@@ -854,6 +858,53 @@ def _agreement_rows(res: Mapping[str, Any]) -> list[list[object]]:
     return agreement_rows(truth, res["linear_at_truth"], lambda k: LABELS[k], AGREEMENT_RTOL, AGREEMENT_ATOL)
 
 
+def _sens(res: Mapping[str, Any]) -> dict[str, list[Any]]:
+    """The sensitivity rows by the assumption changed: [name, single det.,
+    single 1-sigma, joint det., joint 1-sigma, ratio]."""
+    return {str(r[0]): list(r) for r in res["sensitivity"]}
+
+
+def _headline_text(res: Mapping[str, Any]) -> str:
+    """The headline's plain statement, from the computed numbers."""
+    S = _sens(res)
+    base, lat = S["base"], res["settings"]["joint_paper"]["latitude_deg"]
+    s10, s18 = S["latitude 10"], S["full-difference, latitude 18"]
+    ratio = PAPER_HEADLINE["single"] / PAPER_HEADLINE["joint"]
+    # within one sigma: |deterministic - paper| below the 1-sigma of the same row, single and joint
+    within = all(abs(r[1] - PAPER_HEADLINE["single"]) < r[2] and abs(r[3] - PAPER_HEADLINE["joint"]) < r[4]
+                 for r in (s10, s18))
+    near = "both within one sigma of the paper's pair" if within else "closer to the paper's pair"
+    return (f"Not reproduced at the paper's settings. The paper reports 2.3 n mile in 72 h for one RINS and 0.7 n "
+            f"mile for the joint scheme. At the scenario files' {lat:g} deg N (Wuhan, the authors' city: the paper "
+            "states no latitude), with the paper's sensor values and its own "
+            f"(half-difference) definition of the asymmetric scale factor, rinscov gives {base[1]:.1f} n mile for "
+            f"one RINS (6-position, IMU 1) and {base[3]:.1f} n mile for the joint scheme. Why: both are driven by a "
+            "vertical gyro drift (for one RINS the z gyro's asymmetric scale factor, which every move excites; for "
+            "the joint scheme the z-gyro biases left over), whose east error grows as R sin L cos L; the "
+            f"paper's pair fits a lower latitude or another asymmetry reading: at 10 deg rinscov gives {s10[1]:.1f} / "
+            f"{s10[3]:.2f} n mile, at 18 deg with the asymmetry read as a full difference {s18[1]:.1f} / "
+            f"{s18[3]:.2f} n mile, {near}. The improvement itself stands: "
+            f"the joint scheme removes {100 * (1 - base[3] / base[1]):.0f} % of one RINS's 72 h error here (the "
+            f"paper: {100 * (1 - 1 / ratio):.0f} %).")
+
+
+def _drivers_text(res: Mapping[str, Any]) -> str:
+    """What drives the numbers, with the sensitivity table's values."""
+    S = _sens(res)
+    base, full = S["base"], S["full-difference"]
+    s10, s18 = S["latitude 10"], S["full-difference, latitude 18"]
+    return ("What drives the numbers: a single RINS is dominated by the asymmetric scale factor of the z gyro, "
+            "which every move excites whatever its direction (eq. 18: 4 pi k33^- per cycle, an equivalent up "
+            "drift of 0.0022 deg/h for 0.5 ppm); an up drift makes the east error grow as R eps_U sin L cos L. The "
+            "joint scheme removes that coupling and leaves the z-gyro biases of the IMUs in use, about "
+            "(0.0006 + 0.0005) / 2 deg/h. Both scale with sin L cos L, so the latitude moves the two numbers "
+            f"together; the ratio is set by the asymmetry reading ({base[5]:.1f} with the paper's half difference, "
+            f"{full[5]:.1f} with a full difference, at the files' latitude). With the paper's definition one RINS "
+            f"gives {s10[1]:.2f} n mile at 10 deg latitude, where the joint scheme gives {s10[3]:.2f}; with a full "
+            f"difference one RINS gives {s18[1]:.2f} at 18 deg, with {s18[3]:.2f} for the joint scheme (the rows of "
+            "the sensitivity table). 0.7 is within the joint scheme's 1-sigma of either. See docs/reproduction.md.")
+
+
 def _headline(res: Mapping[str, Any]) -> Table:
     """72 h errors of the paper scenarios as their files state them."""
     out = []
@@ -881,11 +932,7 @@ def render(res: Mapping[str, Any], directory: str,
     figs = _figures(res, directory)
     T = _tables(res)
     sections = [
-        Section("Headline", [
-            "The paper claims that the joint scheme improves the 72 h position error from 2.3 n mile (single "
-            "RINS) to 0.7 n mile. The table gives rinscov's numbers for the paper's settings; the reproduction "
-            "section shows how they depend on what the paper leaves unstated.", _headline(res),
-            figs["fig12_position"]]),
+        Section("Headline", [_headline_text(res), _headline(res), figs["fig12_position"]]),
         Section("Rotation schemes and the fusion timeline", [figs["fig1_four_position"], figs["fig2_six_position"],
                                                               figs["fig6_joint_paper"], figs["fig6_joint_hold"]]),
         Section("Modulation integrals (paper eqs. 12-22)", [T["equations"], T["numeric"], T["quadrature"]]),
@@ -899,15 +946,7 @@ def render(res: Mapping[str, Any], directory: str,
             "deterministic error up to 72 h / the 1-sigma error with the values as sigmas. The paper states "
             "neither latitude, nor misalignment signs, nor the accelerometer noise unit, nor whether its "
             "asymmetric scale factor is a half or a full difference.", T["reproduction"], T["sensitivity"],
-            "What drives the numbers: a single RINS is dominated by the asymmetric scale factor of the z gyro, "
-            "which every move excites whatever its direction (eq. 18: 4 pi k33^- per cycle, an equivalent up "
-            "drift of 0.0022 deg/h for 0.5 ppm); an up drift makes the east error grow as R eps_U sin L cos L. The "
-            "joint scheme removes that coupling and leaves the z-gyro biases of the IMUs in use, about "
-            "(0.0006 + 0.0005) / 2 deg/h. Both scale with sin L cos L, so the latitude moves the two numbers "
-            "together; the ratio is set by the asymmetry reading (about 4.3 with the paper's half difference, "
-            "2.7 with a full difference). With the paper's definition one RINS gives 2.3 n mile near 10 deg "
-            "latitude, where the joint scheme gives 0.57; with a full difference 2.3 comes near 18 deg with "
-            "0.85 for the joint scheme. 0.7 is within one noise sigma of either. See docs/reproduction.md."]),
+            _drivers_text(res)]),
     ]
     if "agreement" in T:
         sections.append(Section("Linear model against the nonlinear truth",
