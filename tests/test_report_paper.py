@@ -1,5 +1,6 @@
 """The paper report (the main job): builds, renders in a browser, and its
 Markdown twin holds the same tables."""
+import html as html_text
 import json
 import os
 import re
@@ -42,7 +43,7 @@ def test_headline_says_plainly_what_is_not_reproduced(report):
     of the sensitivity table."""
     d, html = report
     page = open(html).read()
-    head = page[:page.index("<img")]
+    head = html_text.unescape(page[:page.index("<img")])
     assert "Not reproduced at the paper's settings" in head and "30.5 deg N" in head
     rows = {r[0]: r for r in json.load(open(os.path.join(d, "tables", "headline.json")))["rows"]}
     assert f"gives {rows['6-position, IMU 1'][2]:.1f} n mile for one RINS" in head
