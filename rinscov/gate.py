@@ -68,22 +68,8 @@ def joint_claims(schedule: JointSchedule, lat: float, C_nb: FloatArray | None = 
     -------
     list of :class:`GateRow`
     """
-    rows = []
-    canc = schedule.cancels
-    for policy in schedule.cancels_policies:
-        sel = Selector(schedule, policy)
-        for k in range(sel.n_imu):
-            for mode, claims in (("rest", canc.rest), ("coupling", canc.coupling)):
-                if not claims:
-                    continue
-                parsed = [modulation.parse_claim(c) for c in claims]
-                terms = tuple(dict.fromkeys(t for t, _ in parsed))
-                ints, absin = modulation.weighted_integrals_and_magnitudes(sel, k, lat, C_nb, mode, terms)
-                for claim, (term, comps) in zip(claims, parsed):
-                    r = modulation.residual(ints[term], comps, absin, term)
-                    rows.append(GateRow(path, f"{schedule.name} / IMU {k + 1} / {policy}", mode, claim, r,
-                                        canc.tolerance, r <= canc.tolerance))
-    return rows
+    return [GateRow(path, c.scheme, c.mode, c.claim, c.residual, c.tolerance, c.passed)
+            for c in modulation.check_joint_claims(schedule, lat, C_nb)]
 
 
 def check_files(paths: Iterable[str], lat_deg: float = 45.0) -> GateReport:

@@ -9,7 +9,7 @@ from numpy.typing import ArrayLike
 
 from ..checks import FloatArray
 from ..earth import DEG, DEG_PER_H
-from ..schemes import Scheme
+from ..schemes import JointSchedule, Scheme
 from ..timeline import Timeline
 from .closed import _closed
 from .inputs import InputKey
@@ -168,3 +168,44 @@ def check_claims(scheme: Scheme, lat: float = CHECK_LAT, C_nb: ArrayLike | None 
             r = residual(ints[term], comps, absin, term)
             results.append(ClaimResult(scheme.name, mode, claim, term, tuple(comps), r, tol, r <= tol))
     return results
+
+
+def check_joint_claims(schedule: JointSchedule, lat: float = CHECK_LAT, C_nb: ArrayLike | None = None,
+                       policies: Iterable[str] | None = None) -> list[ClaimResult]:
+    """Evaluate a joint schedule's fused-data claims (``schedule.cancels``)
+    per IMU and fusion policy, over the data the fused navigation takes from
+    that IMU (:func:`weighted_integrals_and_magnitudes`).
+
+    Parameters
+    ----------
+    schedule : JointSchedule
+    lat : float, rad
+        Latitude of the vehicle at rest; default :data:`CHECK_LAT`.
+    C_nb : (3, 3) array or None
+        Vehicle attitude, as in :func:`term_integrals` (None: identity).
+    policies : iterable of str or None
+        Fusion policies (None: the ones the schedule's claims name).
+
+    Returns
+    -------
+    list of :class:`ClaimResult`; ``scheme`` reads
+    ``"<schedule> / IMU <k> / <policy>"``.
+    """
+    from ..fusion import Selector
+    from .closed import weighted_integrals_and_magnitudes
+    canc = schedule.cancels
+    out = []
+    for policy in (schedule.cancels_policies if policies is None else policies):
+        sel = Selector(schedule, policy)
+        for k in range(sel.n_imu):
+            for mode, claims in (("rest", canc.rest), ("coupling", canc.coupling)):
+                if not claims:
+                    continue
+                parsed = [parse_claim(c) for c in claims]
+                terms = tuple(dict.fromkeys(t for t, _ in parsed))
+                ints, absin = weighted_integrals_and_magnitudes(sel, k, lat, C_nb, mode, terms)
+                for claim, (term, comps) in zip(claims, parsed):
+                    r = residual(ints[term], comps, absin, term)
+                    out.append(ClaimResult(f"{schedule.name} / IMU {k + 1} / {policy}", mode, claim, term,
+                                           tuple(comps), r, canc.tolerance, r <= canc.tolerance))
+    return out
