@@ -222,10 +222,11 @@ def save_cache(cache_dir: str, key: str, res: dict[str, Any]) -> tuple[str, str]
     return js, npz
 
 
-def load_cache(cache_dir: str, key: str) -> dict[str, Any] | None:
+def load_cache(cache_dir: str, key: str, required: frozenset[str] = RESULT_KEYS) -> dict[str, Any] | None:
     """The results cached under ``key``, or None when there is no usable
     cache (missing, truncated, unreadable, another format version, another
-    key, a hash that does not match).  Never raises, never unpickles."""
+    key, a hash that does not match, a result of ``required`` missing).
+    Never raises, never unpickles."""
     js, npz = cache_files(cache_dir, key)
     try:
         with open(js, "rb") as fh:
@@ -242,7 +243,7 @@ def load_cache(cache_dir: str, key: str) -> dict[str, Any] | None:
         res = _decode(doc["data"], arrays, _cache_types())
     except Exception:     # whatever is wrong with it, the results are recomputed
         return None
-    return res if type(res) is dict and RESULT_KEYS <= res.keys() else None
+    return res if type(res) is dict and required <= res.keys() else None
 
 
 def _sha256(data: bytes) -> str:
@@ -1023,8 +1024,30 @@ def build(target: str = "paper", out_dir: str | None = None, use_cache: bool = T
         from ..io import ModelFileError
         raise ModelFileError(f"unknown report preset {target!r}; the presets are: paper")
     directory = out_dir or os.path.join(os.getcwd(), "reports", "paper")
+    stages = ["modulation integrals", "linear propagation", "budgets", "reproduction table", "truth simulation"]
+    return build_cached(directory, cache_key(("paper", 1)), compute, render, stages, RESULT_KEYS,
+                        use_cache=use_cache, progress=progress)
+
+
+def build_cached(directory: str, key: str, compute_fn: Callable[[Callable[[str], object]], dict[str, Any]],
+                 render_fn: Callable[[Mapping[str, Any], str], dict[str, Any]], stages: Sequence[str],
+                 required: frozenset[str], use_cache: bool = True, progress: bool = True) -> str:
+    """Compute (or take from the cache), render and record a report in
+    ``directory``; returns the path of its index.html.
+
+    Parameters
+    ----------
+    directory : str, the report's folder (made when missing)
+    key : str, the cache key of the inputs
+    compute_fn : ``compute_fn(stage)`` -> results (plain data); it calls
+        ``stage(name)`` at the end of each of ``stages``
+    render_fn : ``render_fn(results, directory)`` -> the dict of
+        :func:`rinscov.report.document.write_report`, figures among ``files``
+    stages : names of the compute stages (the progress display)
+    required : the keys every usable cached result has
+    use_cache, progress : as in :func:`build`
+    """
     os.makedirs(directory, exist_ok=True)
-    key = cache_key(("paper", 1))
     cache_dir = os.path.join(directory, "cache")
     manifest = os.path.join(directory, "manifest.json")
     index = os.path.join(directory, "index.html")
@@ -1033,25 +1056,24 @@ def build(target: str = "paper", out_dir: str | None = None, use_cache: bool = T
         if man is not None and man.get("key") == key and "index.html" in man["outputs"] \
                 and not damaged_files(directory, man):
             return index
-    res = load_cache(cache_dir, key) if use_cache else None
-    stages = _Stages(["modulation integrals", "linear propagation", "budgets", "reproduction table",
-                      "truth simulation", "figures"], progress and res is None)
+    res = load_cache(cache_dir, key, required) if use_cache else None
+    bar = _Stages(list(stages) + ["figures"], progress and res is None)
     try:
         out = None
         if res is not None:
             try:
-                out = render(res, directory)
+                out = render_fn(res, directory)
             except RinscovError:    # an output that cannot be written: say so now
                 raise
             except Exception:       # cached results this code cannot render: compute them again
                 res = None
         if res is None:
-            res = compute(stages.step)
+            res = compute_fn(bar.step)
             save_cache(cache_dir, key, res)
-            out = render(res, directory)
-        stages.step("figures")
+            out = render_fn(res, directory)
+        bar.step("figures")
     finally:
-        stages.close()
+        bar.close()
     out = cast(dict[str, Any], out)     # rendered, from the cache or from new results
     cached = cache_files(cache_dir, key)
     write_atomic(manifest, json.dumps({
@@ -1059,4 +1081,4 @@ def build(target: str = "paper", out_dir: str | None = None, use_cache: bool = T
         "html": _relative(directory, out["html"]),
         "outputs": {_relative(directory, p): _sha256_file(p) for p in out["files"]},
         "cache": {_relative(directory, p): _sha256_file(p) for p in cached}}, indent=1))
-    return out["html"]
+    return str(out["html"])
