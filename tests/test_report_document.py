@@ -27,6 +27,18 @@ def test_markdown_and_tables(tmp_path):
     assert open(tmp_path / "tables" / "headline.csv").read().splitlines()[1] == "single,2.3"
 
 
+def test_markdown_cells_keep_their_pipes(tmp_path):
+    """A header such as 'max |truth|' stays one cell: every row of the table
+    has as many unescaped separators as the header row."""
+    import re
+    t = Table("agr", "A", ["case", "max |truth - linear|"], [["a|b", 1.0]])
+    md = open(write_report(str(tmp_path), "R", [Section("S", [t])])["markdown"]).read()
+    rows = [line for line in md.splitlines() if line.startswith("|")]
+    seps = [len(re.findall(r"(?<!\\)\|", line)) for line in rows]
+    assert seps == [3, 3, 3], rows
+    assert "max \\|truth - linear\\|" in rows[0]
+
+
 def test_failed_write_leaves_existing_file_intact(tmp_path):
     p = str(tmp_path / "x.md")
     write_atomic(p, "good")

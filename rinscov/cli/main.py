@@ -551,8 +551,19 @@ def cmd_report(args: argparse.Namespace) -> int:
     ``args`` are the parsed arguments; returns the exit status.
     """
     from ..report import paper
-    path = paper.build(args.target, out_dir=args.out, use_cache=not args.no_cache,
-                       progress=not args.quiet)
+    targets = list(args.target) or ["paper"]
+    if targets == ["paper"] and not os.path.isfile("paper"):
+        for opt, given in (("--truth", args.truth), ("--compare", args.compare), ("--rate", args.rate is not None)):
+            if given:
+                raise RinscovError(f"{opt} is for scenario reports; the paper preset always has its truth runs "
+                                   "and comparisons", key=opt)
+        path = paper.build("paper", out_dir=args.out, use_cache=not args.no_cache, progress=not args.quiet)
+    else:
+        from ..report import scenarios
+        path = scenarios.build(targets, out_dir=args.out, truth=args.truth,
+                               rate=scenarios.TRUTH_RATE_HZ if args.rate is None else args.rate,
+                               compare=args.compare, use_cache=not args.no_cache, progress=not args.quiet,
+                               allow_large=args.allow_large)
     print(f"report written: {path}")
     return EXIT_OK
 
@@ -709,8 +720,16 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--allow-large", action="store_true", help="run even when the work estimate exceeds the limits")
     s.set_defaults(func=cmd_simulate)
 
-    s = sub.add_parser("report", help="write an HTML + Markdown report (default preset: paper)")
-    s.add_argument("target", nargs="?", default="paper", help="preset name or scenario file")
+    s = sub.add_parser("report", help="write an HTML + Markdown report: the preset 'paper' (default) or of "
+                                      "scenario files")
+    s.add_argument("target", nargs="*", metavar="SCENARIO",
+                   help="scenario files (one report for all of them), or the preset 'paper' (the default)")
+    s.add_argument("--truth", action="store_true", help="scenario reports: add a nonlinear truth run per scenario "
+                   "against the linear model")
+    s.add_argument("--rate", type=float, default=None, metavar="HZ",
+                   help="IMU sample rate of those truth runs (default 100)")
+    s.add_argument("--compare", action="store_true", help="scenario reports: one figure with every scenario")
+    s.add_argument("--allow-large", action="store_true", help="run even when the work estimate exceeds the limits")
     s.add_argument("--out", help="output directory (default reports/<name>)")
     s.add_argument("--no-cache", action="store_true", help="recompute everything")
     s.add_argument("--quiet", action="store_true", help="no progress bar")

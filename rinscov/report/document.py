@@ -58,6 +58,11 @@ class Section:
     blocks: Sequence[str | Table | Figure | Pre] = field(default_factory=list)
 
 
+def _md_cell(text: str) -> str:
+    """A Markdown table cell: its pipes escaped (``max |truth|``), on one line."""
+    return text.replace("|", "\\|").replace("\n", " ")
+
+
 def to_markdown(title: str, sections: Iterable[Section], meta: str = "") -> str:
     """Markdown of a report: ``# title``, the optional ``meta`` line, then one
     ``##`` heading per :class:`Section` of ``sections`` with its tables,
@@ -71,10 +76,10 @@ def to_markdown(title: str, sections: Iterable[Section], meta: str = "") -> str:
         for b in s.blocks:
             if isinstance(b, Table):
                 out += [f"**{b.title}**", ""]
-                out.append("| " + " | ".join(b.columns) + " |")
+                out.append("| " + " | ".join(_md_cell(c) for c in b.columns) + " |")
                 out.append("|" + "---|" * len(b.columns))
                 for r in b.rows:
-                    out.append("| " + " | ".join(b.fmt(v) for v in r) + " |")
+                    out.append("| " + " | ".join(_md_cell(b.fmt(v)) for v in r) + " |")
                 if b.note:
                     out += ["", f"*{b.note}*"]
                 out.append("")
