@@ -152,3 +152,26 @@ def test_report_renders_in_headless_chromium(built):
     assert {"summary", "my-frigate_claims", "my-frigate_budget", "my-frigate_aided", "my-frigate_agreement",
             "my-pair_claims", "settings"} <= set(r["ids"])
     assert "Scenario my-frigate" in r["text"] and "Scenario my-pair" in r["text"]
+
+
+def test_plot_writes_a_figure_of_a_scenario_or_a_result(tmp_path, capsys, monkeypatch):
+    ship, pair = _files(tmp_path)
+    out = tmp_path / "s.png"
+    assert main(["plot", pair, "--out", str(out)]) == 0 and out.stat().st_size > 5000
+    run, mc = tmp_path / "run.nc", tmp_path / "mc.mat"
+    assert main(["simulate", pair, "--duration", "1h", "--rate", "10", "--output", str(run), "--quiet"]) == 0
+    assert main(["simulate", pair, "--duration", "1h", "--rate", "10", "--monte-carlo", "3", "--workers", "1",
+                 "--output", str(mc), "--quiet"]) == 0
+    for f in (run, mc):
+        png = tmp_path / (f.name + ".png")
+        assert main(["plot", str(f), "--out", str(png)]) == 0 and png.stat().st_size > 5000
+    capsys.readouterr()
+    # refused in one line, exit 2: no display for a window, not a PNG, not a scenario, no such file
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    for args, words in ((["plot", pair], "--out FILE.png"), (["plot", pair, "--out", "x.pdf"], ".png"),
+                        (["plot", model("imu", "paper_imu1.toml"), "--out", str(tmp_path / "i.png")], "scenario"),
+                        (["plot", str(tmp_path / "none.nc"), "--out", str(tmp_path / "n.png")], "no such file")):
+        assert main(args) == 2
+        err = capsys.readouterr().err
+        assert words in err and "Traceback" not in err and err.count("\n") == 1, err

@@ -568,6 +568,31 @@ def cmd_report(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_plot(args: argparse.Namespace) -> int:
+    """``rinscov plot``: one figure of a scenario or result file
+    (:func:`rinscov.report.quickplot.figure_of`), to a PNG or a window;
+    ``args`` are the parsed arguments; returns the exit status.
+    """
+    if args.out is None:
+        import matplotlib
+        if matplotlib.get_backend().lower() == "agg" or not (os.environ.get("DISPLAY")
+                                                              or os.environ.get("WAYLAND_DISPLAY")
+                                                              or sys.platform in ("darwin", "win32")):
+            raise RinscovError("no display to open a figure window on: give --out FILE.png", key="--out")
+    elif not args.out.lower().endswith(".png"):
+        raise RinscovError(f"--out takes a .png file, got {args.out!r}", key="--out")
+    from ..report.figures import save_png
+    from ..report.quickplot import figure_of
+    fig = figure_of(args.file, allow_large=args.allow_large)
+    if args.out is None:
+        import matplotlib.pyplot as plt
+        plt.show()
+        return EXIT_OK
+    save_png(fig, args.out)
+    print(f"figure written: {args.out}")
+    return EXIT_OK
+
+
 def cmd_design(args: argparse.Namespace) -> int:
     """``rinscov design``: dwell or fusion design
     (:func:`rinscov.cli.design.run`); ``args`` are the parsed arguments;
@@ -734,6 +759,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--no-cache", action="store_true", help="recompute everything")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=cmd_report)
+
+    s = sub.add_parser("plot", help="one figure of a scenario (linear model) or of a truth / Monte Carlo result file")
+    s.add_argument("file", help="a scenario file, or a result file of 'simulate --output' (.nc or .mat)")
+    s.add_argument("--out", metavar="FILE.png", help="write the figure here (default: a window)")
+    s.add_argument("--allow-large", action="store_true", help="run even when the work estimate exceeds the limits")
+    s.set_defaults(func=cmd_plot)
 
     s = sub.add_parser("models", help="list the built-in model files, or copy them into a folder")
     s.add_argument("action", choices=["list", "copy"])

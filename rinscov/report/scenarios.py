@@ -201,16 +201,25 @@ def _hz(y: FloatArray) -> FloatArray:
     return np.hypot(y[:, 0], y[:, 1]) / earth.NMI
 
 
-def _errors_figure(S: Mapping[str, Any]) -> "MplFigure":
-    """Small multiples: horizontal position (deterministic, 1-sigma, truth),
-    velocity and attitude errors over the run."""
+def errors_figure(S: Mapping[str, Any], deterministic_label: str = "deterministic (stated values)") -> "MplFigure":
+    """Small multiples: horizontal position (deterministic, 1-sigma, aided,
+    truth), velocity and attitude errors over the run.
+
+    Parameters
+    ----------
+    S : mapping with ``t`` (n,) s and ``y`` (n, 9) errors (m, m/s, rad);
+        optional ``y_sd`` (n, 9) 1-sigma, ``aided`` {"t", "sd"}, ``truth``
+        {"t", "y", "rate_hz"}
+    deterministic_label : str, the legend of ``y``
+    """
     import matplotlib.pyplot as plt
 
     from .figures import COLORS
     t = S["t"] / HOUR
     fig, (a0, a1, a2) = plt.subplots(3, 1, figsize=(8.5, 7.2), sharex=True)
-    a0.plot(t, _hz(S["y"]), color=COLORS[0], lw=1.2, label="deterministic (stated values)")
-    a0.plot(t, _hz(S["y_sd"]), color=COLORS[1], lw=1.1, ls="--", label="1-sigma (values as sigmas)")
+    a0.plot(t, _hz(S["y"]), color=COLORS[0], lw=1.2, label=deterministic_label)
+    if "y_sd" in S:
+        a0.plot(t, _hz(S["y_sd"]), color=COLORS[1], lw=1.1, ls="--", label="1-sigma (values as sigmas)")
     if "aided" in S:
         A = S["aided"]
         a0.plot(A["t"] / HOUR, _hz(A["sd"]), color=COLORS[3], lw=1.1, label="1-sigma, aided")
@@ -337,7 +346,7 @@ def render(res: Mapping[str, Any], directory: str, scenarios: Sequence["Scenario
                                      "(dimensionless, docs/modulation.md)."))
         else:
             blocks.append("The scheme declares nothing to cancel (no [cancels] table), or the IMU is strapdown.")
-        blocks.append(add(f"{base}_errors", _errors_figure(S), f"{name}: navigation errors over the run."))
+        blocks.append(add(f"{base}_errors", errors_figure(S), f"{name}: navigation errors over the run."))
         blocks.append(_budget_table(f"{base}_budget", name, S["budget"]))
         if "aided" in S:
             A = S["aided"]
