@@ -147,7 +147,9 @@ def test_interrupted_monte_carlo_ends_its_workers(how, tmp_path):
             time.sleep(1.0)
             os.killpg(proc.pid, signal.SIGKILL)
             _, err = proc.communicate()
-            (tmp_path / "stacks.txt").write_text(f"children {states}\n{err}")      # kept by pytest for a while
+            # past pytest's capture, so that the log of a run keeps it (the defect below is open)
+            print(f"\n[signal test] not ended 10 s after {how}; children {states}; stacks:\n{err}",
+                  file=sys.__stderr__, flush=True)
             pytest.fail(f"not ended 10 s after the signal; children {states}; stacks:\n{err}")
         _, alive = psutil.wait_procs(everyone, timeout=max(0.5, 10 - (time.monotonic() - t0)))
     finally:
