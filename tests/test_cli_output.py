@@ -130,6 +130,7 @@ def test_propagate_prints_a_row_for_every_requested_time(capsys):
     assert [r[0] for r in rows] == ["0.17", "0.33", "0.50"]
     assert headers == ["time [h]", "east position error [m]", "north position error [m]",
                        "horizontal position error [n mile]", "horizontal 1-sigma [n mile]",
+                       "CEP50 [n mile]", "CEP95 [n mile]",
                        "east velocity error [m/s]", "north velocity error [m/s]", "heading error [arcsec]"]
     assert "3 requested output times" in out
     assert not MACHINE_NAME.search(out)

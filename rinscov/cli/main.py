@@ -277,6 +277,10 @@ def _propagation_summary(res: "PropagationResult", requested: bool = False) -> s
             ("horizontal position error [n mile]", res.horizontal[picks] / NMI, ".3f", "n mile")]
     if sig is not None:
         cols.append(("horizontal 1-sigma [n mile]", sig[picks] / NMI, ".3f", "n mile"))
+    for p, name in ((0.5, "CEP50"), (0.95, "CEP95")):
+        radius = res.cep(p, picks)
+        if radius is not None:
+            cols.append((f"{name} [n mile]", radius / NMI, ".3f", "n mile"))
     cols += [("east velocity error [m/s]", res.y[picks, 3], ".4f", "m/s"),
              ("north velocity error [m/s]", res.y[picks, 4], ".4f", "m/s"),
              ("heading error [arcsec]", res.y[picks, 8] / ARCSEC, ".3f", "arcsec")]
@@ -288,6 +292,9 @@ def _propagation_summary(res: "PropagationResult", requested: bool = False) -> s
     lines += text_table([c[0] for c in cols], rows, left=0, width=12)
     lines.append("errors: deterministic, with the stated error values; horizontal 1-sigma (DRMS): with the "
                  "stated values as 1-sigma")
+    if res.y_cov_EN is not None:
+        lines.append("CEP50 / CEP95: the radius holding the horizontal error with probability 0.5 / 0.95, from the "
+                     "east-north error ellipse of that covariance (exact, not the circular approximation)")
     return "\n".join(lines)
 
 

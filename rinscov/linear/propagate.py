@@ -1341,6 +1341,27 @@ class PropagationResult:
         """``sqrt(var_E + var_N)``, m, (n,) or None."""
         return None if self.y_var is None else np.sqrt(self.y_var[:, 0] + self.y_var[:, 1])
 
+    def cep(self, p: float = 0.5, index: ArrayLike | None = None) -> FloatArray | None:
+        """Radius holding the horizontal error with probability ``p`` (0.5:
+        CEP50, 0.95: CEP95) from the east-north covariance, m; None without
+        covariance.
+
+        Parameters
+        ----------
+        p : float, probability in (0, 1)
+        index : output indices (None: all)
+
+        Returns
+        -------
+        (n,) array, m, or None
+        """
+        from ..cep import radius_of_probability
+        if self.y_var is None or self.y_cov_EN is None:
+            return None
+        idx = np.arange(len(self.time)) if index is None else np.asarray(index, dtype=int)
+        return np.array([radius_of_probability([[self.y_var[i, 0], self.y_cov_EN[i]],
+                                                [self.y_cov_EN[i], self.y_var[i, 1]]], p) for i in idx])
+
     def _columns(self) -> dict[str, FloatArray]:
         cols = {"time_s": self.time}
         units = {"pos": "m", "vel": "m/s", "att": "rad"}
