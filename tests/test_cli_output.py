@@ -351,6 +351,16 @@ def test_monte_carlo_summary_mean_sigma_rms_and_linear_sigma(capsys, tmp_path):
     assert rows["horizontal position error [m]"][3] == pytest.approx(ref.horizontal_sigma[-1], abs=0.051)
     assert "1-sigma" not in " ".join(headers[1:4])          # mean, std, RMS: no sigma mislabelled
     assert "sqrt(mean^2 + standard deviation^2)" in out and "RMS, not the standard deviation" in out
+    # CEP50 / CEP95 of the runs (their median and 95th percentile) and of the linear error ellipse
+    from rinscov.cep import cep
+    m = re.search(r"CEP50 / CEP95 \[m\]: ([\d.]+) / ([\d.]+) over the runs.*; ([\d.]+) / ([\d.]+) from the linear",
+                  out)
+    assert m, out
+    assert float(m.group(1)) == pytest.approx(np.quantile(hz, 0.5), abs=0.051)
+    assert float(m.group(2)) == pytest.approx(np.quantile(hz, 0.95), abs=0.051)
+    P = [[ref.y_var[-1, 0], ref.y_cov_EN[-1]], [ref.y_cov_EN[-1], ref.y_var[-1, 1]]]
+    assert float(m.group(3)) == pytest.approx(cep(P, 0.5), abs=0.051)
+    assert float(m.group(4)) == pytest.approx(cep(P, 0.95), abs=0.051)
 
 
 def test_monte_carlo_summary_names_the_command_when_linear_is_not_cheap(capsys, monkeypatch):

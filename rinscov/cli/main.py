@@ -440,10 +440,11 @@ spends on the linear model's 1-sigma to compare with: every static scenario
 on the fast path, a moving vehicle up to about an hour at a 1 s step."""
 
 
-def _linear_sigma(sc: "Scenario", duration: float, path: str) -> "tuple[Any, str]":
-    """The linear model's output variances (9,) at ``duration`` and a note,
-    or (None, why not and the command that gives them) when the propagation
-    is not cheap (:data:`LINEAR_CHEAP_OPERATIONS`)."""
+def _linear_sigma(sc: "Scenario", duration: float, path: str) -> "tuple[Any, str, Any]":
+    """The linear model's output variances (9,) at ``duration``, a note and
+    the east-north covariance (2, 2), or (None, why not and the command that
+    gives them, None) when the propagation is not cheap
+    (:data:`LINEAR_CHEAP_OPERATIONS`)."""
     from dataclasses import replace
 
     from .. import worksize
@@ -457,24 +458,27 @@ def _linear_sigma(sc: "Scenario", duration: float, path: str) -> "tuple[Any, str
         if duration > sc.duration:
             how += f" (after raising the scenario's duration to {duration:g} s)"
         return None, (f"linear model 1-sigma not computed here: its propagation is not cheap ({work.detail}; "
-                      f"{work.operations:.2g} operations); '{how}' prints it (horizontal 1-sigma)")
+                      f"{work.operations:.2g} operations); '{how}' prints it (horizontal 1-sigma)"), None
     try:
         res = propagate_scenario(lin, times=[duration], covariance=True, keep_covariance=False)
     except RinscovError as exc:         # e.g. a --duration beyond the scenario's trajectory: the runs stand
-        return None, f"linear model 1-sigma not computed: {_one_line(exc.message)}"
+        return None, f"linear model 1-sigma not computed: {_one_line(exc.message)}", None
     var = cast("FloatArray", res.y_var)             # a covariance propagation gives the output variances
+    cov = cast("FloatArray", res.y_cov_EN)
+    P_en = [[var[-1, 0], cov[-1]], [cov[-1], var[-1, 1]]]
     return var[-1], (f"linear model 1-sigma: the linear covariance of the same scenario at {duration / 3600:g} h, "
-                     "the stated values as 1-sigma")
+                     "the stated values as 1-sigma"), P_en
 
 
-def _monte_carlo_summary(res: "MonteCarloResult", linear: "tuple[Any, str]") -> str:
+def _monte_carlo_summary(res: "MonteCarloResult", linear: "tuple[Any, str, Any]") -> str:
     """The final errors of a Monte Carlo set: mean, standard deviation and
-    RMS over the runs per quantity, and the linear model's 1-sigma."""
+    RMS over the runs per quantity, and the linear model's 1-sigma; the
+    horizontal CEP50 / CEP95 of the runs and of the linear covariance."""
     import numpy as np
 
     from ..display import round_off, text_table, unit_floor
     from ..earth import ARCSEC, NMI
-    var, note = linear
+    var, note, P_en = linear
     x = res.final                                                    # (n_runs, 9)
     hz = np.hypot(x[:, 0], x[:, 1])
     quantities = [("east position error [m]", x[:, 0], 1.0, "m", ".1f", [0]),
@@ -504,6 +508,12 @@ def _monte_carlo_summary(res: "MonteCarloResult", linear: "tuple[Any, str]") -> 
               "  the errors are drawn with zero mean: the RMS, not the standard deviation, estimates the linear "
               f"1-sigma (to about 1/sqrt(2N) = {100.0 / math.sqrt(2.0 * n):.0f} % with N = {n})",
               "  " + note]
+    cep_line = (f"  horizontal CEP50 / CEP95 [m]: {np.quantile(hz, 0.5):.1f} / {np.quantile(hz, 0.95):.1f} over "
+                "the runs (median and 95th percentile of the horizontal error)")
+    if P_en is not None:
+        from ..cep import cep
+        cep_line += f"; {cep(P_en, 0.5):.1f} / {cep(P_en, 0.95):.1f} from the linear covariance's error ellipse"
+    lines.append(cep_line)
     return "\n".join(lines)
 
 
