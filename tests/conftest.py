@@ -21,6 +21,34 @@ def paper_report(tmp_path_factory):
     return str(d), html
 
 
+@pytest.fixture(scope="session")
+def short_paper_results():
+    """Real :func:`rinscov.report.paper.compute` results with the truth runs,
+    the Monte Carlo and the latitude sweep made small (same types and
+    structure, shorter arrays: truth runs 6 h at 2 Hz, the ships' 1 h at
+    2 Hz), computed once per test session."""
+    import functools
+
+    from rinscov import simulation
+    from rinscov.linear import budget
+    from rinscov.report import paper, ship
+    from rinscov.truth import montecarlo
+    truth = simulation.truth_of_scenario
+
+    def short_truth(sc, sample_rate=10.0, duration=None, **kw):      # 6 h at 2 Hz
+        return truth(sc, sample_rate=2.0, duration=duration or 6 * paper.HOUR, **kw)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(paper, "MC_RUNS", 3)
+        mp.setattr(paper, "MC_HOURS", 1.0)
+        mp.setattr(paper, "MC_RATE_HZ", 2.0)
+        mp.setattr(montecarlo, "monte_carlo", functools.partial(montecarlo.monte_carlo, workers=1))
+        mp.setattr(budget, "reproduction_table", functools.partial(budget.reproduction_table, latitudes_deg=(30.0,)))
+        mp.setattr(simulation, "truth_of_scenario", short_truth)
+        mp.setattr(ship, "TRUTH_HOURS", 1.0)         # the ships' truth runs: 1 h at 2 Hz, here
+        mp.setattr(ship, "TRUTH_RATE_HZ", 2.0)
+        return paper.compute()
+
+
 @pytest.fixture
 def rng():
     import numpy as np

@@ -7,7 +7,6 @@ truth runs, the Monte Carlo and the latitude sweep made small (same types
 and structure, shorter arrays), so that the module runs in a minute rather
 than the full report's several."""
 import copy
-import functools
 import hashlib
 import io
 import json
@@ -21,30 +20,18 @@ import sys
 import numpy as np
 import pytest
 
-from rinscov import simulation
 from rinscov.linear import budget
-from rinscov.report import paper, ship
-from rinscov.truth import montecarlo
+from rinscov.report import paper
 
 from conftest import ROOT
 
+# one process computes the short results for this module and tests/test_figures.py
+pytestmark = pytest.mark.xdist_group("short_paper_results")
+
 
 @pytest.fixture(scope="module")
-def results():
-    truth = simulation.truth_of_scenario
-
-    def short_truth(sc, sample_rate=10.0, duration=None, **kw):      # 6 h at 2 Hz
-        return truth(sc, sample_rate=2.0, duration=duration or 6 * paper.HOUR, **kw)
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(paper, "MC_RUNS", 3)
-        mp.setattr(paper, "MC_HOURS", 1.0)
-        mp.setattr(paper, "MC_RATE_HZ", 2.0)
-        mp.setattr(montecarlo, "monte_carlo", functools.partial(montecarlo.monte_carlo, workers=1))
-        mp.setattr(budget, "reproduction_table", functools.partial(budget.reproduction_table, latitudes_deg=(30.0,)))
-        mp.setattr(simulation, "truth_of_scenario", short_truth)
-        mp.setattr(ship, "TRUTH_HOURS", 1.0)         # the ships' truth runs: 1 h at 2 Hz, here
-        mp.setattr(ship, "TRUTH_RATE_HZ", 2.0)
-        return paper.compute()
+def results(short_paper_results):
+    return short_paper_results
 
 
 @pytest.fixture(scope="module")
