@@ -1,11 +1,20 @@
 """Figures are legible by an objective check (rinscov.report.figurecheck):
 no legend or text over data, nothing cut off at the canvas edge, no line
 hidden under another.  The checker finds what it must on figures made to
-fail and passes figures made right."""
-import numpy as np
+fail, passes figures made right, and passes every figure of the paper
+report, rendered here from short results (the report's own code, its data
+shortened)."""
+import os
+import warnings
 
-from rinscov.report import figurecheck
-from rinscov.report.figures import plt
+import numpy as np
+import pytest
+
+from rinscov.report import figurecheck, paper
+from rinscov.report.figures import Curve, Reference, comparison_figure, oscillation_figure, plt, save_png
+
+# the short results are computed once per process for this module and tests/test_report_cache.py
+pytestmark = pytest.mark.xdist_group("short_paper_results")
 
 X = np.linspace(0.0, 10.0, 400)
 
@@ -109,3 +118,45 @@ def test_lines_that_show_pass():
     ax.plot(X, y + 0.3, color="tab:green")              # apart
     ax.plot(X[::40], y[::40], "o", mfc="none", color="tab:red")     # markers over the line
     assert kinds(fig) == []
+
+
+def test_save_png_warns_of_each_problem(tmp_path):
+    fig, ax = plt.subplots()
+    ax.plot(X, np.zeros_like(X), label="flat")
+    ax.legend(loc="center")
+    with pytest.warns(figurecheck.FigureCheckWarning, match=r"bad\.png: legend-over-data"):
+        save_png(fig, str(tmp_path / "bad.png"), check=True)
+    assert (tmp_path / "bad.png").stat().st_size > 1000
+
+
+def test_the_report_figure_kinds_pass_with_and_without_truth():
+    t = np.arange(0.0, 72 * 3600.0 + 1, 600.0)
+    tt = np.arange(0.0, 72 * 3600.0 + 1, 60.0)
+    osc = [Curve(f"case {i}", t, (i + 1) * np.sin(t / 807.0) * np.sin(t / 3e4), c,
+                 truth=(tt, (i + 1) * np.sin(tt / 807.0) * np.sin(tt / 3e4) * 1.001),
+                 fine=(tt, (i + 1) * np.sin(tt / 807.0) * np.sin(tt / 3e4)))
+           for i, c in enumerate(("tab:blue", "tab:orange"))]
+    assert kinds(oscillation_figure(osc, "m/s", "m/s")) == []
+    assert kinds(oscillation_figure([Curve(c.label, c.t, c.y, c.color) for c in osc], "m/s")) == []
+    grow = [Curve(f"case {i}", t, (i + 1) * t / 3e4, c, truth=(tt, (i + 1) * tt / 3e4 * 1.001))
+            for i, c in enumerate(("tab:blue", "tab:orange"))]
+    refs = [Reference(t[-1], 3.0, "published: 3"), Reference(t[-1], 10.0, "published: 10")]
+    assert kinds(comparison_figure(grow, "n mile", "m", references=refs)) == []
+
+
+def test_every_figure_of_the_paper_report_passes(short_paper_results, tmp_path, monkeypatch):
+    checked = []
+    check = figurecheck.check_figure
+
+    def counted(fig, layout=True):
+        checked.append(fig)
+        return check(fig, layout)
+    monkeypatch.setattr(figurecheck, "check_figure", counted)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        out = paper.render(short_paper_results, str(tmp_path))
+    problems = [str(w.message) for w in caught if issubclass(w.category, figurecheck.FigureCheckWarning)]
+    pngs = [f for f in out["files"] if f.endswith(".png")]
+    assert len(pngs) >= 20 and all(os.path.getsize(p) > 1000 for p in pngs)
+    assert len(checked) == len(pngs)            # every figure the report renders went through the check
+    assert problems == [], "\n".join(problems)

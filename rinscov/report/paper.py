@@ -54,6 +54,7 @@ if TYPE_CHECKING:
     from ..linear.budget import BudgetResult
     from ..scenario import Scenario
     from ..schemes import JointSchedule, Scheme
+    from .figures import Curve
     from .ship import TruthRuns as ShipRuns
 
 PACKAGE = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -609,14 +610,17 @@ def _settings_of(sc: "Scenario") -> dict[str, object]:
 
 # ------------------------------------------------------------------ render
 def _figures(res: Mapping[str, Any], directory: str) -> dict[str, Figure]:
-    """Render every figure; returns {name: Figure}."""
+    """Render every figure; returns {name: Figure}.  Every figure is checked
+    on its way to the file (:mod:`rinscov.report.figurecheck`): a legend or
+    text over data, a label cut off or a hidden line is a
+    :class:`~rinscov.report.figurecheck.FigureCheckWarning`."""
     from ..fusion import Selector
     from ..timeline import Timeline
-    from .figures import save_png, series_figure, timeline_figure
+    from .figures import save_png, timeline_figure
     figs = {}
 
     def add(name: str, fig: "MplFigure", caption: str) -> None:
-        save_png(fig, os.path.join(directory, name + ".png"))
+        save_png(fig, os.path.join(directory, name + ".png"), check=True)
         figs[name] = Figure(name + ".png", caption)
 
     four = cast("Scheme", load(os.path.join(MODELS, "schemes", "four_position.toml")))      # built-in files
@@ -632,105 +636,160 @@ def _figures(res: Mapping[str, Any], directory: str) -> dict[str, Figure]:
                                                  title=f"Joint schedule, fusion policy '{pol}' (paper Figs. 5-6)"),
             f"Paper Figs. 5-6: IMU 2 lags IMU 1 by Ts; shading shows whose stopped data the navigation "
             f"uses under policy '{pol}'.")
-    lin = res["linear"]
-    truth = res.get("truth") or {}
-    keys = ("4pos_imu1", "6pos_imu1", "joint_paper")
-    styles: dict[str, dict[str, Any]] = {}
-    from .figures import COLORS
-    for i, k in enumerate(keys):
-        styles[LABELS[k]] = {"color": COLORS[i]}
-        styles[LABELS[k] + " (truth)"] = {"color": COLORS[i], "ls": "--", "lw": 0.9}
-
-    def curves(idx: int, scale: float, short: bool = False,
-               horizontal: bool = False) -> tuple[FloatArray, dict[str, tuple[FloatArray, FloatArray]]]:
-        out = {}
-        for k in keys:
-            L = lin[k]
-            t, y = (L["ts"], L["ys"]) if short else (L["t"], L["y"])
-            out[LABELS[k]] = (t, (np.hypot(y[:, 0], y[:, 1]) if horizontal else y[:, idx]) * scale)
-            T = truth.get(k + "/30min" if short else k)
-            if T is not None:
-                tt, yt = T["t"], T["y"]
-                m = tt <= t[-1] + 1e-9
-                vals = (np.hypot(yt[m, 0], yt[m, 1]) if horizontal else yt[m, idx]) * scale
-                out[LABELS[k] + " (truth)"] = (tt[m], vals)
-        return t, out
-
-    def plot(name: str, idx: int, scale: float, ylabel: str, caption: str, short: bool = False,
-             horizontal: bool = False) -> None:
-        t, cv = curves(idx, scale, short, horizontal)
-        import matplotlib.pyplot as plt
-        fig, ax = plt.subplots(figsize=(8.5, 3.3))
-        unit = 60.0 if short else HOUR
-        for label, (tt, yy) in cv.items():
-            ax.plot(np.asarray(tt) / unit, yy, label=label, **{"lw": 1.1, **styles.get(label, {})})
-        ax.set_xlabel("time (min)" if short else "time (h)")
-        ax.set_ylabel(ylabel)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, ncol=2)
-        fig.tight_layout()
+    for name, fig, caption in _error_figures(res):
         add(name, fig, caption)
-
-    arc = 1.0 / earth.ARCSEC
-    for i, ax_name in enumerate(("east", "north", "up")):
-        plot(f"fig7_attitude_{ax_name}", 6 + i, arc, f"attitude error {ax_name} (arcsec)",
-             f"Paper Fig. 7: {ax_name} attitude error over 72 h (deterministic, stated error values); "
-             "solid linear model, dashed nonlinear truth.")
-        plot(f"fig8_attitude_{ax_name}_30min", 6 + i, arc, f"attitude error {ax_name} (arcsec)",
-             f"Paper Fig. 8: {ax_name} attitude error over the first 30 min.", short=True)
-    for i, ax_name in enumerate(("east", "north")):
-        plot(f"fig9_velocity_{ax_name}", 3 + i, 1.0, f"velocity error {ax_name} (m/s)",
-             f"Paper Fig. 9: {ax_name} velocity error over 72 h.")
-        plot(f"fig10_velocity_{ax_name}_30min", 3 + i, 1.0, f"velocity error {ax_name} (m/s)",
-             f"Paper Fig. 10: {ax_name} velocity error over the first 30 min.", short=True)
-    plot("fig11_latitude", 1, 1.0 / earth.NMI, "latitude error (n mile north)",
-         "Paper Fig. 11: latitude error (north position error) over 72 h.")
-    plot("fig11_longitude", 0, 1.0 / earth.NMI, "longitude error (n mile east)",
-         "Paper Fig. 11: longitude error (east position error) over 72 h.")
-    plot("fig12_position", 0, 1.0 / earth.NMI, "horizontal position error (n mile)",
-         "Paper Fig. 12: horizontal position error over 72 h; the paper's headline is 2.3 n mile "
-         "(single) and 0.7 n mile (joint).", horizontal=True)
-    # paper Figs. 3-4: section 2.2, 4- vs 6-position, linear (solid) and truth (dashed)
-    t = lin["4pos_2.2"]["t"]
-    sec22 = ("4pos_2.2", "6pos_2.2")
-    st: dict[str, dict[str, Any]] = {}
-    sec_curves: dict[str, tuple[FloatArray, FloatArray]] = {}
-    for i, k in enumerate(sec22):
-        L, T = lin[k], truth.get(k)
-        sec_curves[LABELS[k]] = (L["t"], np.hypot(L["y"][:, 0], L["y"][:, 1]) / earth.NMI)
-        st[LABELS[k]] = {"color": COLORS[i]}
-        if T is not None:
-            sec_curves[LABELS[k] + " (truth)"] = (T["t"], np.hypot(T["y"][:, 0], T["y"][:, 1]) / earth.NMI)
-            st[LABELS[k] + " (truth)"] = {"color": COLORS[i], "ls": "--", "lw": 0.9}
-    fig = series_figure(t, sec_curves, "horizontal position error (n mile)", styles=st,
-                        title="Section 2.2: 4- vs 6-position (paper Fig. 4)")
-    add("fig4_position_4v6", fig, "Paper Fig. 4: position error of the 4- and 6-position schemes with the "
-        "section 2.2 IMU (solid linear model, dashed truth); the two schemes modulate alike.")
-    sec_curves, st = {}, {}
-    for i, (k, j, c) in enumerate((k, j, c) for k in sec22 for j, c in enumerate(("E", "N"))):
-        L, T = lin[k], truth.get(k)
-        sec_curves[f"{LABELS[k]} {c}"] = (L["t"], L["y"][:, 3 + j])
-        st[f"{LABELS[k]} {c}"] = {"color": COLORS[i]}
-        if T is not None:
-            sec_curves[f"{LABELS[k]} {c} (truth)"] = (T["t"], T["y"][:, 3 + j])
-            st[f"{LABELS[k]} {c} (truth)"] = {"color": COLORS[i], "ls": "--", "lw": 0.9}
-    fig = series_figure(t, sec_curves, "velocity error (m/s)", styles=st,
-                        title="Section 2.2: velocity errors (paper Fig. 3)")
-    add("fig3_velocity_4v6", fig, "Paper Fig. 3: velocity errors of the 4- and 6-position schemes, section 2.2 IMU "
-        "(solid linear model, dashed truth).")
-    # 1-sigma envelopes
-    fig = series_figure(lin["joint_paper"]["t"], {LABELS[k] + " 1-sigma": (lin[k]["t"], np.hypot(
-                                                      lin[k]["y_sd"][:, 0], lin[k]["y_sd"][:, 1]) / earth.NMI)
-                                                  for k in ("4pos_imu1", "6pos_imu1", "6pos_imu2", "joint_paper",
-                                                            "joint_hold")},
-                        "horizontal 1-sigma (n mile)", title="1-sigma horizontal position error (errors as sigmas)")
-    add("sigma_position", fig, "1-sigma horizontal position error with the paper's values taken as sigmas "
-        "(random constants plus the white noises).")
     if res.get("ship"):
         from . import ship
         for name, (f, caption) in ship.figures(res["ship"]).items():
             add(name, f, caption)
     return figs
+
+
+_CURVE_KEYS = ("4pos_imu1", "6pos_imu1", "joint_paper")     # the schemes of paper Figs. 7-12
+_TRUTH_MARKS = "open markers the nonlinear truth"
+def _range_text(window_h: float) -> str:
+    from .figures import SCHULER_PERIOD_S
+    return (f"left: the band the linear model fills over one Schuler period ({SCHULER_PERIOD_S / 60:.1f} min) with "
+            f"its running mean, open markers the band of the nonlinear truth; middle: the last {window_h:g} h at "
+            "the truth's output interval, open markers truth samples; right: truth - linear, its band and mean")
+
+
+def _curve(res: Mapping[str, Any], key: str, i: int, value: Callable[[FloatArray], FloatArray],
+           short: bool = False, label: str | None = None) -> "Curve":
+    """The linear and truth curves of ``key``: ``value`` maps an (n, 9)
+    error array (m, m/s, rad) to the figure's (n,) quantity; ``short``: the
+    first 30 min (1 s grid) instead of 72 h."""
+    from .figures import COLORS, MARKERS, Curve
+    L = res["linear"][key]
+    T = (res.get("truth") or {}).get(key + "/30min" if short else key)
+    at = None if short else (res.get("linear_at_truth") or {}).get(key)
+    t, y = (L["ts"], L["ys"]) if short else (L["t"], L["y"])
+    return Curve(label or LABELS[key], t, value(y), COLORS[i % len(COLORS)], MARKERS[i % len(MARKERS)],
+                 truth=None if T is None else (T["t"], value(T["y"])),
+                 fine=None if T is None or at is None else (T["t"], value(at)))
+
+
+def _component(idx: int, scale: float) -> Callable[[FloatArray], FloatArray]:
+    return lambda y: np.asarray(y)[:, idx] * scale
+
+
+def _horizontal(y: FloatArray) -> FloatArray:
+    return np.hypot(np.asarray(y)[:, 0], np.asarray(y)[:, 1]) / earth.NMI
+
+
+def _error_figures(res: Mapping[str, Any]) -> list[tuple[str, "MplFigure", str]]:
+    """Paper Figs. 3-4 and 7-12 and the 1-sigma figure: (name, figure,
+    caption) each."""
+    from .figures import Reference, comparison_figure, oscillation_figure
+    out: list[tuple[str, MplFigure, str]] = []
+    arc = 1.0 / earth.ARCSEC
+    has_truth = bool(res.get("truth"))
+    marks = f"; lines the linear model, {_TRUTH_MARKS} (staggered), below truth - linear" if has_truth else ""
+
+    def curves(value: Callable[[FloatArray], FloatArray], short: bool = False) -> list["Curve"]:
+        return [_curve(res, k, i, value, short) for i, k in enumerate(_CURVE_KEYS)]
+
+    for i, ax_name in enumerate(("east", "north", "up")):
+        title = f"{ax_name.capitalize()} attitude error over 72 h (paper Fig. 7)"
+        if ax_name == "up":
+            fig = comparison_figure(curves(_component(6 + i, arc)), f"attitude error {ax_name} (arcsec)",
+                                    "arcsec", title=title)
+            text = f"Paper Fig. 7: {ax_name} (heading) attitude error over 72 h (deterministic, stated error values)"
+            out.append((f"fig7_attitude_{ax_name}", fig, text + marks + "."))
+        else:
+            fig = oscillation_figure(curves(_component(6 + i, arc)), "arcsec", "arcsec", title=title,
+                                     window=2 * HOUR, window_marker_every=420.0)
+            out.append((f"fig7_attitude_{ax_name}", fig,
+                        f"Paper Fig. 7: {ax_name} attitude error over 72 h (deterministic, stated error values), "
+                        f"one row per scheme ({_range_text(2)}; the fast ripple is the rotation cycle, 8 to 10 "
+                        "min, which Fig. 8 resolves)."))
+        fig = comparison_figure(curves(_component(6 + i, arc), short=True), f"attitude error {ax_name} (arcsec)",
+                                "arcsec", t_unit=60.0, xlabel="time (min)", marker_every=120.0,
+                                title=f"{ax_name.capitalize()} attitude error, first 30 min (paper Fig. 8)")
+        out.append((f"fig8_attitude_{ax_name}_30min", fig,
+                    f"Paper Fig. 8: {ax_name} attitude error over the first 30 min" + marks + "."))
+    for i, ax_name in enumerate(("east", "north")):
+        fig = oscillation_figure(curves(_component(3 + i, 1.0)), "m/s", "mm/s", diff_scale=1e3,
+                                 title=f"{ax_name.capitalize()} velocity error over 72 h (paper Fig. 9)",
+                                 window=2 * HOUR, window_marker_every=420.0)
+        out.append((f"fig9_velocity_{ax_name}", fig,
+                    f"Paper Fig. 9: {ax_name} velocity error over 72 h, one row per scheme ({_range_text(2)}; the "
+                    "joint scheme's ripple is the rotation cycle, 10 min)."))
+        fig = comparison_figure(curves(_component(3 + i, 1.0), short=True), f"velocity error {ax_name} (m/s)",
+                                "mm/s", diff_scale=1e3, t_unit=60.0, xlabel="time (min)", marker_every=120.0,
+                                title=f"{ax_name.capitalize()} velocity error, first 30 min (paper Fig. 10)")
+        out.append((f"fig10_velocity_{ax_name}_30min", fig,
+                    f"Paper Fig. 10: {ax_name} velocity error over the first 30 min" + marks + "."))
+    for name, idx, what in (("fig11_latitude", 1, "latitude error (n mile north)"),
+                            ("fig11_longitude", 0, "longitude error (n mile east)")):
+        fig = comparison_figure(curves(_component(idx, 1.0 / earth.NMI)), what, "m", diff_scale=earth.NMI,
+                                title=f"{what.split(' (')[0].capitalize()} over 72 h (paper Fig. 11)")
+        out.append((name, fig, f"Paper Fig. 11: {what.split(' (')[0]} ({'north' if idx else 'east'} position "
+                    "error) over 72 h" + marks + "."))
+    t_end = float(res["linear"]["joint_paper"]["t"][-1])
+    refs = [Reference(t_end, PAPER_HEADLINE["single"], f"paper: {PAPER_HEADLINE['single']:g} n mile, one RINS"),
+            Reference(t_end, PAPER_HEADLINE["joint"], f"paper: {PAPER_HEADLINE['joint']:g} n mile, joint")]
+    fig = comparison_figure(curves(_horizontal), "horizontal position error (n mile)", "m", diff_scale=earth.NMI,
+                            title="Horizontal position error over 72 h (paper Fig. 12)", references=refs,
+                            reference_label="the paper's 72 h values (Zha et al.)")
+    out.append(("fig12_position", fig, "Paper Fig. 12: horizontal position error over 72 h" + marks + "; the "
+                f"stars are the paper's headline at {t_end / HOUR:g} h, {PAPER_HEADLINE['single']:g} n mile "
+                f"(single RINS) and {PAPER_HEADLINE['joint']:g} n mile (joint)."))
+    # paper Figs. 3-4: section 2.2, 4- vs 6-position
+    sec22 = ("4pos_2.2", "6pos_2.2")
+    fig = comparison_figure([_curve(res, k, i, _horizontal) for i, k in enumerate(sec22)],
+                            "horizontal position error (n mile)", "m", diff_scale=earth.NMI,
+                            title="Section 2.2: 4- vs 6-position (paper Fig. 4)")
+    out.append(("fig4_position_4v6", fig, "Paper Fig. 4: position error of the 4- and 6-position schemes with the "
+                "section 2.2 IMU" + marks + "; the two schemes modulate alike."))
+    rows = [_curve(res, k, i, _component(3 + j, 1.0), label=f"{LABELS[k]}: {ax_name} velocity")
+            for j, ax_name in enumerate(("east", "north")) for i, k in enumerate(sec22)]
+    fig = oscillation_figure(rows, "m/s", "mm/s", diff_scale=1e3, sharey=True,
+                             title="Section 2.2: velocity errors of the 4- and 6-position schemes (paper Fig. 3)")
+    out.append(("fig3_velocity_4v6", fig, "Paper Fig. 3: velocity errors of the 4- and 6-position schemes, section "
+                f"2.2 IMU, one row per scheme and axis on one scale ({_range_text(6)})."))
+    out.append(("sigma_position", _sigma_figure(res["linear"]),
+                "1-sigma horizontal position error with the paper's values taken as sigmas (random constants plus "
+                "the white noises); like cases nearly coincide (dashed lines with markers over solid ones), so the "
+                "lower panel gives their ratios, from where the lower curve passes a tenth of its largest value."))
+    return out
+
+
+def _sigma_figure(lin: Mapping[str, Mapping[str, Any]]) -> "MplFigure":
+    """The 1-sigma horizontal errors of the 4.1 scenarios and, below, the
+    ratios of the pairs that nearly coincide (IMU 2 to IMU 1 on the
+    6-position scheme, policy hold to policy paper)."""
+    import matplotlib.pyplot as plt
+    from matplotlib.ticker import MultipleLocator
+
+    from .figures import COLORS
+    style: dict[str, dict[str, Any]] = {
+        "4pos_imu1": {"color": COLORS[0]}, "6pos_imu1": {"color": COLORS[1]},
+        "6pos_imu2": {"color": COLORS[2], "ls": (0, (5, 3)), "marker": "^"},
+        "joint_paper": {"color": COLORS[3]}, "joint_hold": {"color": COLORS[4], "ls": (0, (5, 3)), "marker": "s"}}
+    fig, (a, b) = plt.subplots(2, 1, sharex=True, figsize=(9.0, 5.2), layout="constrained",
+                               gridspec_kw={"height_ratios": (2.4, 1.0)})
+    sd = {k: np.hypot(lin[k]["y_sd"][:, 0], lin[k]["y_sd"][:, 1]) / earth.NMI for k in style}
+    for k, st in style.items():
+        t = np.asarray(lin[k]["t"]) / HOUR
+        every = max(1, len(t) // 12)
+        a.plot(t, sd[k], lw=1.2, label=LABELS[k], ms=5, mfc="white", markevery=(every // 2, every), **st)
+    for (num, den), c, label in ((("6pos_imu2", "6pos_imu1"), COLORS[2], "6-position: IMU 2 / IMU 1"),
+                                 (("joint_hold", "joint_paper"), COLORS[4], "joint: policy hold / paper")):
+        t = np.asarray(lin[num]["t"]) / HOUR
+        r = np.full(len(t), np.nan)
+        np.divide(sd[num], sd[den], out=r, where=sd[den] >= 0.1 * float(np.max(sd[den])))   # not the first hours
+        b.plot(t, 100.0 * (r - 1.0), color=c, lw=1.1, label=label)
+    a.set_ylabel("horizontal 1-sigma (n mile)")
+    b.set_ylabel("ratio - 1 (%)")
+    b.set_xlabel("time (h)")
+    b.xaxis.set_major_locator(MultipleLocator(12))
+    for ax in (a, b):
+        ax.grid(alpha=0.3)
+    fig.suptitle("1-sigma horizontal position error (errors as sigmas)", fontsize=11)
+    h = a.get_legend_handles_labels()[0] + b.get_legend_handles_labels()[0]
+    fig.legend(handles=h, loc="outside lower center", ncol=3, fontsize=8, frameon=False)
+    return fig
 
 
 def _tables(res: Mapping[str, Any]) -> dict[str, Table]:
