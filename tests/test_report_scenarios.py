@@ -175,3 +175,20 @@ def test_plot_writes_a_figure_of_a_scenario_or_a_result(tmp_path, capsys, monkey
         assert main(args) == 2
         err = capsys.readouterr().err
         assert words in err and "Traceback" not in err and err.count("\n") == 1, err
+
+
+def test_every_figure_of_a_scenario_report_passes_the_figure_check(tmp_path):
+    """The objective check (rinscov.report.figurecheck) on every figure a
+    scenario report writes: single and joint scenarios, aiding, truth, the
+    comparison."""
+    import warnings
+
+    from rinscov.report import figurecheck
+    ship, pair = _files(tmp_path)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        path = scenario_report.build([ship, pair], out_dir=str(tmp_path / "r"), truth=True, rate=10.0, compare=True,
+                                     progress=False)
+    problems = [str(w.message) for w in caught if issubclass(w.category, figurecheck.FigureCheckWarning)]
+    assert os.path.exists(path) and len([f for f in os.listdir(tmp_path / "r") if f.endswith(".png")]) == 5
+    assert problems == [], "\n".join(problems)

@@ -314,7 +314,7 @@ def render(res: Mapping[str, Any], directory: str, scenarios: Sequence["Scenario
     figs: list[str] = []
 
     def add(name: str, fig: "MplFigure", caption: str) -> Figure:
-        save_png(fig, os.path.join(directory, name + ".png"))
+        save_png(fig, os.path.join(directory, name + ".png"), check=True)
         figs.append(os.path.join(directory, name + ".png"))
         return Figure(name + ".png", caption)
 
