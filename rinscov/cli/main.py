@@ -277,6 +277,10 @@ def _propagation_summary(res: "PropagationResult", requested: bool = False) -> s
             ("horizontal position error [n mile]", res.horizontal[picks] / NMI, ".3f", "n mile")]
     if sig is not None:
         cols.append(("horizontal 1-sigma [n mile]", sig[picks] / NMI, ".3f", "n mile"))
+    for p, name in ((0.5, "CEP50"), (0.95, "CEP95")):
+        radius = res.cep(p, picks)
+        if radius is not None:
+            cols.append((f"{name} [n mile]", radius / NMI, ".3f", "n mile"))
     cols += [("east velocity error [m/s]", res.y[picks, 3], ".4f", "m/s"),
              ("north velocity error [m/s]", res.y[picks, 4], ".4f", "m/s"),
              ("heading error [arcsec]", res.y[picks, 8] / ARCSEC, ".3f", "arcsec")]
@@ -288,6 +292,9 @@ def _propagation_summary(res: "PropagationResult", requested: bool = False) -> s
     lines += text_table([c[0] for c in cols], rows, left=0, width=12)
     lines.append("errors: deterministic, with the stated error values; horizontal 1-sigma (DRMS): with the "
                  "stated values as 1-sigma")
+    if res.y_cov_EN is not None:
+        lines.append("CEP50 / CEP95: the radius holding the horizontal error with probability 0.5 / 0.95, from the "
+                     "east-north error ellipse of that covariance (exact, not the circular approximation)")
     return "\n".join(lines)
 
 
@@ -433,10 +440,11 @@ spends on the linear model's 1-sigma to compare with: every static scenario
 on the fast path, a moving vehicle up to about an hour at a 1 s step."""
 
 
-def _linear_sigma(sc: "Scenario", duration: float, path: str) -> "tuple[Any, str]":
-    """The linear model's output variances (9,) at ``duration`` and a note,
-    or (None, why not and the command that gives them) when the propagation
-    is not cheap (:data:`LINEAR_CHEAP_OPERATIONS`)."""
+def _linear_sigma(sc: "Scenario", duration: float, path: str) -> "tuple[Any, str, Any]":
+    """The linear model's output variances (9,) at ``duration``, a note and
+    the east-north covariance (2, 2), or (None, why not and the command that
+    gives them, None) when the propagation is not cheap
+    (:data:`LINEAR_CHEAP_OPERATIONS`)."""
     from dataclasses import replace
 
     from .. import worksize
@@ -450,24 +458,27 @@ def _linear_sigma(sc: "Scenario", duration: float, path: str) -> "tuple[Any, str
         if duration > sc.duration:
             how += f" (after raising the scenario's duration to {duration:g} s)"
         return None, (f"linear model 1-sigma not computed here: its propagation is not cheap ({work.detail}; "
-                      f"{work.operations:.2g} operations); '{how}' prints it (horizontal 1-sigma)")
+                      f"{work.operations:.2g} operations); '{how}' prints it (horizontal 1-sigma)"), None
     try:
         res = propagate_scenario(lin, times=[duration], covariance=True, keep_covariance=False)
     except RinscovError as exc:         # e.g. a --duration beyond the scenario's trajectory: the runs stand
-        return None, f"linear model 1-sigma not computed: {_one_line(exc.message)}"
+        return None, f"linear model 1-sigma not computed: {_one_line(exc.message)}", None
     var = cast("FloatArray", res.y_var)             # a covariance propagation gives the output variances
+    cov = cast("FloatArray", res.y_cov_EN)
+    P_en = [[var[-1, 0], cov[-1]], [cov[-1], var[-1, 1]]]
     return var[-1], (f"linear model 1-sigma: the linear covariance of the same scenario at {duration / 3600:g} h, "
-                     "the stated values as 1-sigma")
+                     "the stated values as 1-sigma"), P_en
 
 
-def _monte_carlo_summary(res: "MonteCarloResult", linear: "tuple[Any, str]") -> str:
+def _monte_carlo_summary(res: "MonteCarloResult", linear: "tuple[Any, str, Any]") -> str:
     """The final errors of a Monte Carlo set: mean, standard deviation and
-    RMS over the runs per quantity, and the linear model's 1-sigma."""
+    RMS over the runs per quantity, and the linear model's 1-sigma; the
+    horizontal CEP50 / CEP95 of the runs and of the linear covariance."""
     import numpy as np
 
     from ..display import round_off, text_table, unit_floor
     from ..earth import ARCSEC, NMI
-    var, note = linear
+    var, note, P_en = linear
     x = res.final                                                    # (n_runs, 9)
     hz = np.hypot(x[:, 0], x[:, 1])
     quantities = [("east position error [m]", x[:, 0], 1.0, "m", ".1f", [0]),
@@ -497,6 +508,12 @@ def _monte_carlo_summary(res: "MonteCarloResult", linear: "tuple[Any, str]") -> 
               "  the errors are drawn with zero mean: the RMS, not the standard deviation, estimates the linear "
               f"1-sigma (to about 1/sqrt(2N) = {100.0 / math.sqrt(2.0 * n):.0f} % with N = {n})",
               "  " + note]
+    cep_line = (f"  horizontal CEP50 / CEP95 [m]: {np.quantile(hz, 0.5):.1f} / {np.quantile(hz, 0.95):.1f} over "
+                "the runs (median and 95th percentile of the horizontal error)")
+    if P_en is not None:
+        from ..cep import cep
+        cep_line += f"; {cep(P_en, 0.5):.1f} / {cep(P_en, 0.95):.1f} from the linear covariance's error ellipse"
+    lines.append(cep_line)
     return "\n".join(lines)
 
 
@@ -551,9 +568,45 @@ def cmd_report(args: argparse.Namespace) -> int:
     ``args`` are the parsed arguments; returns the exit status.
     """
     from ..report import paper
-    path = paper.build(args.target, out_dir=args.out, use_cache=not args.no_cache,
-                       progress=not args.quiet)
+    targets = list(args.target) or ["paper"]
+    if targets == ["paper"] and not os.path.isfile("paper"):
+        for opt, given in (("--truth", args.truth), ("--compare", args.compare), ("--rate", args.rate is not None)):
+            if given:
+                raise RinscovError(f"{opt} is for scenario reports; the paper preset always has its truth runs "
+                                   "and comparisons", key=opt)
+        path = paper.build("paper", out_dir=args.out, use_cache=not args.no_cache, progress=not args.quiet)
+    else:
+        from ..report import scenarios
+        path = scenarios.build(targets, out_dir=args.out, truth=args.truth,
+                               rate=scenarios.TRUTH_RATE_HZ if args.rate is None else args.rate,
+                               compare=args.compare, use_cache=not args.no_cache, progress=not args.quiet,
+                               allow_large=args.allow_large)
     print(f"report written: {path}")
+    return EXIT_OK
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    """``rinscov plot``: one figure of a scenario or result file
+    (:func:`rinscov.report.quickplot.figure_of`), to a PNG or a window;
+    ``args`` are the parsed arguments; returns the exit status.
+    """
+    if args.out is None:
+        import matplotlib
+        if matplotlib.get_backend().lower() == "agg" or not (os.environ.get("DISPLAY")
+                                                              or os.environ.get("WAYLAND_DISPLAY")
+                                                              or sys.platform in ("darwin", "win32")):
+            raise RinscovError("no display to open a figure window on: give --out FILE.png", key="--out")
+    elif not args.out.lower().endswith(".png"):
+        raise RinscovError(f"--out takes a .png file, got {args.out!r}", key="--out")
+    from ..report.figures import save_png
+    from ..report.quickplot import figure_of
+    fig = figure_of(args.file, allow_large=args.allow_large)
+    if args.out is None:
+        import matplotlib.pyplot as plt
+        plt.show()
+        return EXIT_OK
+    save_png(fig, args.out)
+    print(f"figure written: {args.out}")
     return EXIT_OK
 
 
@@ -709,12 +762,26 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--allow-large", action="store_true", help="run even when the work estimate exceeds the limits")
     s.set_defaults(func=cmd_simulate)
 
-    s = sub.add_parser("report", help="write an HTML + Markdown report (default preset: paper)")
-    s.add_argument("target", nargs="?", default="paper", help="preset name or scenario file")
+    s = sub.add_parser("report", help="write an HTML + Markdown report: the preset 'paper' (default) or of "
+                                      "scenario files")
+    s.add_argument("target", nargs="*", metavar="SCENARIO",
+                   help="scenario files (one report for all of them), or the preset 'paper' (the default)")
+    s.add_argument("--truth", action="store_true", help="scenario reports: add a nonlinear truth run per scenario "
+                   "against the linear model")
+    s.add_argument("--rate", type=float, default=None, metavar="HZ",
+                   help="IMU sample rate of those truth runs (default 100)")
+    s.add_argument("--compare", action="store_true", help="scenario reports: one figure with every scenario")
+    s.add_argument("--allow-large", action="store_true", help="run even when the work estimate exceeds the limits")
     s.add_argument("--out", help="output directory (default reports/<name>)")
     s.add_argument("--no-cache", action="store_true", help="recompute everything")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=cmd_report)
+
+    s = sub.add_parser("plot", help="one figure of a scenario (linear model) or of a truth / Monte Carlo result file")
+    s.add_argument("file", help="a scenario file, or a result file of 'simulate --output' (.nc or .mat)")
+    s.add_argument("--out", metavar="FILE.png", help="write the figure here (default: a window)")
+    s.add_argument("--allow-large", action="store_true", help="run even when the work estimate exceeds the limits")
+    s.set_defaults(func=cmd_plot)
 
     s = sub.add_parser("models", help="list the built-in model files, or copy them into a folder")
     s.add_argument("action", choices=["list", "copy"])
