@@ -162,6 +162,10 @@ EXCEPTIONS = {
     "rinscov compare SCENARIO... [--scheme FILE...] [--imu FILE[+FILE...] ...] [--times ...] [--csv FILE] "
     "[--netcdf FILE.nc] [--plot FILE.png] [--workers K | --scheduler ADDRESS] [--quiet]":
         "usage synopsis of compare; the two examples under it are run",
+    "rinscov report SCENARIO... [--compare] [--truth [--rate HZ]] [--out DIR] [--no-cache] [--allow-large] "
+    "[--quiet]": "usage synopsis of report; the two examples under it are run",
+    "rinscov plot SCENARIO|RESULT.nc|RESULT.mat [--out FILE.png] [--allow-large]":
+        "usage synopsis of plot; the example under it is run",
 }
 
 # Placeholders filled in, per command: (placeholder, value).  '...' stands
@@ -284,6 +288,10 @@ EXPECT = {
     "rinscov modes models/scenarios/ship_joint_internal.toml": Expect(
         prints=("modes of the navigation block", "internal")),
     "rinscov report paper": Expect(slow=True, prints=("report written:",)),
+    "rinscov report models/scenarios/ship_joint_em_log.toml models/scenarios/paper_joint.toml --compare": Expect(
+        slow=True, writes=("reports/ship-joint-em-log+1/index.html", "reports/ship-joint-em-log+1/report.md")),
+    "rinscov plot models/scenarios/ship_joint_em_log.toml --out ship.png": Expect(
+        writes=("ship.png",), prints=("figure written: ship.png",)),
     "rinscov models list": Expect(prints=("scenarios/paper_joint.toml", "schemes/eight_position.toml")),
     "rinscov models copy my_models": Expect(writes=("my_models/scenarios/paper_joint.toml",)),
     "rinscov validate my_models/scenarios/*.toml": Expect(check=validated_all_copied),
@@ -293,6 +301,8 @@ EXPECT = {
     "rinscov compare models/scenarios/paper_6pos_imu1.toml --scheme models/schemes/four_position.toml "
     "models/schemes/six_position.toml models/schemes/joint_six_position.toml --imu models/imu/paper_imu1.toml "
     "models/imu/paper_imu2.toml": Expect(prints=("6 cases, 6 propagations",), check=n_rows(6)),
+    "rinscov report models/scenarios/paper_joint.toml --truth --rate 10": Expect(
+        writes=("reports/paper-joint/index.html",)),
     # docs/damping.md
     "rinscov loops": Expect(prints=LOOPS_DEFAULTS),
     "rinscov loops models/scenarios/paper_joint.toml": Expect(
@@ -340,7 +350,8 @@ def _groups(tokens):
             continue
         cur.append(tok)
         if depth == 0:
-            cur[0], cur[-1] = cur[0][1:], cur[-1][:-1]
+            cur[0] = cur[0][1:]
+            cur[-1] = cur[-1][:-1]
             groups.append([t for t in cur if t])
             cur = None
     return required, groups
@@ -456,7 +467,14 @@ def is_slow(cmd):
 
 
 def slow_commands():
-    return [c for c in all_commands() if variants(c) and is_slow(c) and c.text != "rinscov report paper"]
+    """The slow commands, each once (a slow command runs alone, in a folder
+    of its own, so a second place that shows it adds nothing)."""
+    seen, out = set(), []
+    for c in all_commands():
+        if variants(c) and is_slow(c) and c.text != "rinscov report paper" and c.text not in seen:
+            seen.add(c.text)
+            out.append(c)
+    return out
 
 
 @pytest.fixture
@@ -495,6 +513,8 @@ def test_synopsis_runs():
     assert variants(Command("x", 1, four + " [--objective cycle|ripple] [--lat 45]")) == [
         base, base + ["--objective", "cycle"], base + ["--objective", "ripple"], base + ["--lat", "45"]]
     assert variants(Command("x", 1, "rinscov modes [FILE] [--lat 45]")) == [["modes"], ["modes", "--lat", "45"]]
+    assert variants(Command("x", 1, "rinscov report a.toml [--compare] [--truth [--rate HZ]] [--out DIR]")) == [
+        ["report", "a.toml"], ["report", "a.toml", "--compare"]]
     assert placeholders(variants(Command("x", 1, "rinscov simulate ... --monte-carlo 2"))[0]) == ["..."]
     assert placeholders(["sweep", "SCENARIO", "--set", "KEY=VALUES", "--set", "latitude=10:60:6 deg"]) == [
         "SCENARIO", "KEY=VALUES"]
