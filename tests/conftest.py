@@ -15,10 +15,17 @@ def model(*parts):
 def paper_report(tmp_path_factory):
     """(folder, index.html) of the paper report, built once per test session
     (the report tests and the installed-wheel test share it)."""
-    from rinscov.report import paper
+    from rinscov.report import paper, ship
     d = tmp_path_factory.mktemp("paper")
-    html = paper.build("paper", out_dir=str(d), use_cache=True, progress=False)
+    # the ships' truth runs over 12 h here (the committed report's are 72 h: test_report_paper.py checks
+    # its tables): 6 x 45 s of CPU would otherwise be most of the suite's longest test process
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(ship, "TRUTH_HOURS", SUITE_SHIP_TRUTH_HOURS)
+        html = paper.build("paper", out_dir=str(d), use_cache=True, progress=False)
     return str(d), html
+
+
+SUITE_SHIP_TRUTH_HOURS = 12.0
 
 
 @pytest.fixture(scope="session")

@@ -7,9 +7,10 @@ import re
 
 import pytest
 
-from rinscov.report import paper
+from rinscov.report import paper, ship
 
 from browser import chromium_path
+from conftest import ROOT, SUITE_SHIP_TRUTH_HOURS
 
 # The report build (~90 s) is the slowest fixture: make test runs it, make
 # test-floors (library floors, not the report's numbers) does not; one test
@@ -66,12 +67,13 @@ def test_linear_and_truth_agree_over_72h(report):
 
 def test_ship_section(report):
     """The joint scheme on a ship: every built-in marine scenario agrees with
-    the 72 h truth by the paper scenarios' rule, and the single-vs-joint
-    table holds the three damping modes of the same ship."""
+    the truth by the paper scenarios' rule (the suite's runs are shorter than
+    the committed report's 72 h), and the single-vs-joint table holds the
+    three damping modes of the same ship."""
     d, html = report
     agr = json.load(open(os.path.join(d, "tables", "ship_agreement.json")))
     assert len(agr["rows"]) == 30           # 6 scenarios x 5 quantities
-    assert "72 h" in agr["title"]
+    assert f"{SUITE_SHIP_TRUTH_HOURS:g} h" in agr["title"]      # the suite's shorter truth runs
     for r in agr["rows"]:
         assert r[5] <= r[6] and r[7] == "ok", r
     cmp_ = json.load(open(os.path.join(d, "tables", "ship_comparison.json")))
@@ -82,6 +84,16 @@ def test_ship_section(report):
     md = open(os.path.join(d, "report.md")).read()
     for fig in ("ship_single_vs_joint.png", "ship_linear_vs_truth.png"):
         assert f"]({fig})" in md and os.path.getsize(os.path.join(d, fig)) > 10_000
+
+
+def test_committed_report_holds_the_72h_ship_comparison():
+    """reports/paper as committed (make report): the ships against the 72 h
+    truth at 100 Hz, every row within the rule."""
+    agr = json.load(open(os.path.join(ROOT, "reports", "paper", "tables", "ship_agreement.json")))
+    assert "72 h" in agr["title"] and "100 Hz" in agr["title"] and len(agr["rows"]) == 30
+    for r in agr["rows"]:
+        assert r[5] <= r[6] and r[7] == "ok", r
+    assert {r[0] for r in agr["rows"]} == set(ship.TRUTH_SCENARIOS)
 
 
 def test_markdown_holds_every_table(report):

@@ -147,9 +147,10 @@ def test_interrupted_monte_carlo_ends_its_workers(how, tmp_path):
             time.sleep(1.0)
             os.killpg(proc.pid, signal.SIGKILL)
             _, err = proc.communicate()
-            # past pytest's capture, so that the log of a run keeps it (the defect below is open)
-            print(f"\n[signal test] not ended 10 s after {how}; children {states}; stacks:\n{err}",
-                  file=sys.__stderr__, flush=True)
+            # as a warning: pytest's summary shows it even for this expected failure (the defect is open)
+            import warnings
+            warnings.warn(f"signal test: not ended 10 s after {how}; children {states}; stacks:\n{err}",
+                          stacklevel=1)
             pytest.fail(f"not ended 10 s after the signal; children {states}; stacks:\n{err}")
         _, alive = psutil.wait_procs(everyone, timeout=max(0.5, 10 - (time.monotonic() - t0)))
     finally:
