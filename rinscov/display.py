@@ -88,6 +88,22 @@ def round_value(value: float, scale: float, floor: float = 0.0) -> float:
     return float(round_off([value], scale, floor)[0])
 
 
+def duration_text(seconds: float) -> str:
+    """A duration in the unit a reader expects: ``"6 h"``, ``"10 min"``,
+    ``"30 s"`` (four significant digits).
+
+    Parameters
+    ----------
+    seconds : float, s
+    """
+    a = abs(seconds)
+    if a >= 3600.0:
+        return f"{seconds / 3600.0:.4g} h"
+    if a >= 60.0:
+        return f"{seconds / 60.0:.4g} min"
+    return f"{seconds:.4g} s"
+
+
 def _words(text: str) -> list[str]:
     """The words of a header; a unit in brackets (``[n mile]``) is one word."""
     return re.findall(r"\[[^\]]*\]|[^\s\[]+", text)

@@ -383,3 +383,20 @@ def test_simulate_single_run_headers(capsys):
     assert headers == ["time [h]", "east position error [m]", "north position error [m]",
                        "horizontal position error [n mile]"]
     assert [r[0] for r in rows] == ["1.00", "2.00"]
+
+
+def test_durations_are_printed_in_the_unit_a_reader_expects(capsys):
+    from rinscov.display import duration_text
+    assert [duration_text(s) for s in (30.0, 60.0, 600.0, 3600.0, 5400.0, 259200.0)] == \
+        ["30 s", "1 min", "10 min", "1 h", "1.5 h", "72 h"]
+    assert main(["simulate", SIX, "--duration", "60s", "--rate", "10", "--quiet"]) == 0
+    assert ": 1 min at 10 Hz" in capsys.readouterr().out
+
+
+def test_scheduler_addresses_with_paths_are_accepted():
+    climain = importlib.import_module("rinscov.cli.main")
+    for ok in ("tcp://host:8786", "inproc://192.0.2.2/12008/1", "host:8786"):
+        assert climain._scheduler(ok) == ok
+    for bad in ("host", "tcp://", "inproc://", "ftp://h:1"):
+        with pytest.raises(Exception, match="scheduler address"):
+            climain._scheduler(bad)

@@ -103,7 +103,8 @@ def _seed(text: str) -> int:
 
 
 def _scheduler(text: str) -> str:
-    if not re.fullmatch(r"(tcp|tls|ucx|ws|wss|inproc)://[^\s/]+(:[0-9]+)?/?|[A-Za-z0-9.\-]+:[0-9]+", text):
+    # inproc addresses carry path segments (inproc://192.0.2.2/12008/1)
+    if not re.fullmatch(r"(tcp|tls|ucx|ws|wss)://[^\s/]+(:[0-9]+)?/?|inproc://\S+|[A-Za-z0-9.\-]+:[0-9]+", text):
         raise argparse.ArgumentTypeError(f"expected a Dask scheduler address such as tcp://host:8786, got {text!r}")
     return text
 
@@ -372,6 +373,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     import numpy as np
 
     from .. import worksize
+    from ..display import duration_text
     from ..earth import NMI
     from ..io.scenariofiles import load_scenario
     from ..scenario import ScenarioError
@@ -408,7 +410,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         from ..truth.montecarlo import monte_carlo
         res = monte_carlo(cfg, args.monte_carlo, workers=args.workers, scheduler=args.scheduler,
                           progress=progress, seed=args.seed)
-        print(f"{sc.name}: {res.n_runs} Monte Carlo runs, {cfg.duration / 3600:g} h at {cfg.sample_rate:g} Hz, "
+        print(f"{sc.name}: {res.n_runs} Monte Carlo runs, {duration_text(cfg.duration)} at {cfg.sample_rate:g} Hz, "
               f"root seed {args.seed} (each error term drawn from its stated value as 1-sigma; noise on)")
         print(_monte_carlo_summary(res, _linear_sigma(sc, cfg.duration, args.scenario)))
     else:
@@ -417,7 +419,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         res = simulate(cfg, progress=progress)
         p = res.position_error
         hz = res.horizontal_position_error()
-        print(f"{sc.name}: {cfg.duration / 3600:g} h at {cfg.sample_rate:g} Hz, seed {args.seed}, "
+        print(f"{sc.name}: {duration_text(cfg.duration)} at {cfg.sample_rate:g} Hz, seed {args.seed}, "
               f"noise {'on' if cfg.noise else 'off'}")
         picks = sorted({int(np.argmin(np.abs(res.time - x))) for x in (3600.0, 86400.0, res.time[-1])})
         cols = [("time [h]", res.time[picks] / 3600.0, ".2f", "h"),
@@ -448,6 +450,7 @@ def _linear_sigma(sc: "Scenario", duration: float, path: str) -> "tuple[Any, str
     from dataclasses import replace
 
     from .. import worksize
+    from ..display import duration_text
     from ..linear.propagate import propagate_scenario
     from ..scenario import with_duration
     # the propagation ignores the aiding (whose fixes may lie beyond a shorter run)
@@ -466,7 +469,7 @@ def _linear_sigma(sc: "Scenario", duration: float, path: str) -> "tuple[Any, str
     var = cast("FloatArray", res.y_var)             # a covariance propagation gives the output variances
     cov = cast("FloatArray", res.y_cov_EN)
     P_en = [[var[-1, 0], cov[-1]], [cov[-1], var[-1, 1]]]
-    return var[-1], (f"linear model 1-sigma: the linear covariance of the same scenario at {duration / 3600:g} h, "
+    return var[-1], (f"linear model 1-sigma: the linear covariance of the same scenario at {duration_text(duration)}, "
                      "the stated values as 1-sigma"), P_en
 
 
@@ -476,7 +479,7 @@ def _monte_carlo_summary(res: "MonteCarloResult", linear: "tuple[Any, str, Any]"
     horizontal CEP50 / CEP95 of the runs and of the linear covariance."""
     import numpy as np
 
-    from ..display import round_off, text_table, unit_floor
+    from ..display import duration_text, round_off, text_table, unit_floor
     from ..earth import ARCSEC, NMI
     var, note, P_en = linear
     x = res.final                                                    # (n_runs, 9)
@@ -500,7 +503,7 @@ def _monte_carlo_summary(res: "MonteCarloResult", linear: "tuple[Any, str, Any]"
     if var is not None:
         headers.append("linear model 1-sigma")
     n = res.n_runs
-    lines = [f"  at t = {res.time[-1] / 3600:g} h, over {n} runs:"]
+    lines = [f"  at t = {duration_text(res.time[-1])}, over {n} runs:"]
     lines += text_table(headers, rows, indent="  ", width=12)
     lines += ["  mean: the average over the runs; standard deviation: the spread about that mean (1/N); "
               "RMS: about zero, sqrt(mean^2 + standard deviation^2)",
