@@ -48,6 +48,9 @@ from rinscov.truth import montecarlo
 from rinscov.cli.main import main
 
 faulthandler.register(signal.SIGUSR1, all_threads=True)     # the test asks where it is stuck
+# Ctrl-C as a terminal gives it: a suite started in the background (nohup, 'cmd &' in a
+# non-interactive shell) hands its children SIGINT ignored, and Python then keeps ignoring it
+signal.signal(signal.SIGINT, signal.default_int_handler)
 
 montecarlo._free_cores = lambda cpus, interval=0.1: float(cpus)
 if __name__ == "__main__":
@@ -109,9 +112,7 @@ def _ignores_sigint(pid):
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
-@pytest.mark.parametrize("how", ["sigterm", pytest.param("ctrl-c", marks=pytest.mark.xfail(
-    reason="known defect, open: after the whole suite (not alone, not under load alone) a Ctrl-C'd "
-           "Monte Carlo can take more than 10 s to exit; being traced", strict=False))])
+@pytest.mark.parametrize("how", ["sigterm", "ctrl-c"])
 def test_interrupted_monte_carlo_ends_its_workers(how, tmp_path):
     driver = tmp_path / "driver.py"
     driver.write_text(IDLE_MACHINE)
