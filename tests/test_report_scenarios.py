@@ -91,6 +91,9 @@ def test_one_command_gives_the_whole_report(built):
     frigate = summary["rows"][0]
     assert frigate[5] < 0.5 * frigate[4]          # a 10 m fix every 2 h: the aided sigma is far below the free one
     assert summary["rows"][1][5] == "-"           # no aiding
+    aided = json.load(open(out / "tables" / "my-frigate_aided.json"))["rows"]
+    assert 10 <= len(aided) <= 14 and aided[-1][0] == "6" and aided[-1][1] == pytest.approx(frigate[5])
+    assert aided[-1][2] == pytest.approx(frigate[4], rel=1e-6)    # free inertial: the propagation's 1-sigma
     # the truth runs agree with the linear model by the paper report's rule
     for name in ("my-frigate", "my-pair"):
         rows = json.load(open(out / "tables" / f"{name}_agreement.json"))["rows"]

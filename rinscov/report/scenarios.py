@@ -350,12 +350,11 @@ def render(res: Mapping[str, Any], directory: str, scenarios: Sequence["Scenario
         blocks.append(_budget_table(f"{base}_budget", name, S["budget"]))
         if "aided" in S:
             A = S["aided"]
-            rows = [[f"{tt / HOUR:g}", float(_hz(sd[None, :])[0]),
-                     float(_hz(su[None, :])[0]) if su is not None else "-"]
-                    for tt, sd, su in zip(A["t"][::max(1, len(A["t"]) // 12)],
-                                          A["sd"][::max(1, len(A["t"]) // 12)],
-                                          (A["sd_unaided"][::max(1, len(A["t"]) // 12)]
-                                           if A["sd_unaided"] is not None else [None] * len(A["t"])))]
+            n = len(A["t"])
+            picks = sorted(set(range(0, n, max(1, n // 12))) | {n - 1})     # about 12 rows and the end
+            free = A["sd_unaided"]
+            rows = [[f"{A['t'][i] / HOUR:g}", float(_hz(A["sd"][i:i + 1])[0]),
+                     float(_hz(free[i:i + 1])[0]) if free is not None else "-"] for i in picks]
             blocks.append(Table(f"{base}_aided", f"Aided 1-sigma horizontal error ({', '.join(A['measurements'])}):"
                                 f" {name}", ["time (h)", "aided 1-sigma (n mile)", "free-inertial 1-sigma (n mile)"],
                                 rows))
