@@ -195,3 +195,18 @@ def test_every_figure_of_a_scenario_report_passes_the_figure_check(tmp_path):
     problems = [str(w.message) for w in caught if issubclass(w.category, figurecheck.FigureCheckWarning)]
     assert os.path.exists(path) and len([f for f in os.listdir(tmp_path / "r") if f.endswith(".png")]) == 5
     assert problems == [], "\n".join(problems)
+
+
+def test_claims_left_over_in_physical_units(built):
+    """The left-over column: the uncancelled cycle integral times the IMU's
+    value over the cycle, in deg/h or ug (a z-bias integral of T seconds with
+    0.01 deg/h is 0.01 deg/h; an x accelerometer integral of T with 10 ug,
+    10 ug); the built-in schemes cancel what they claim, so it is round-off."""
+    from rinscov.earth import DEG_PER_H, G0
+    assert scenario_report._left_over([0.0, 0.0, 600.0], (2,), 0.01 * DEG_PER_H, 600.0, "gyro") == "0.01 deg/h"
+    assert scenario_report._left_over([600.0, 5.0, 0.0], (0,), 10e-6 * G0, 600.0, "accel") == "10 ug"
+    out, _, _ = built
+    for name in ("my-frigate", "my-pair"):
+        for r in json.load(open(out / "tables" / f"{name}_claims.json"))["rows"]:
+            value, unit = r[6].split()
+            assert unit == ("deg/h" if r[2].startswith("gyro") else "ug") and float(value) < 1e-9, r

@@ -101,21 +101,69 @@ def slug(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("_") or "scenario"
 
 
+def _left_over(I: FloatArray, comps: Sequence[int], value: float, period: float, sensor: str) -> str:
+    """The constant error a claim's uncancelled cycle integral ``I`` leaves
+    with the IMU's ``value`` of that error: ``|I[comps]| value / period``,
+    in deg/h (gyros) or ug (accelerometers)."""
+    v = float(np.linalg.norm(np.asarray(I, dtype=float)[list(comps)])) * abs(value) / period
+    return f"{v / earth.DEG_PER_H:.3g} deg/h" if sensor == "gyro" else f"{v / (1e-6 * earth.G0):.3g} ug"
+
+
 def _claims(sc: "Scenario") -> list[list[object]]:
     """The scheme's (or the schedule's and its members') cancellation claims
-    at the scenario's latitude: subject, mode, claim, residual, tolerance, ok."""
-    from ..modulation import check_claims, check_joint_claims
-    results = []
+    at the scenario's latitude: subject, mode, claim, residual, tolerance,
+    ok, and what is left over in physical units with the scenario's IMU
+    values (:func:`_left_over`)."""
+    from ..fusion import Selector
+    from ..modulation import (
+        check_claims,
+        check_joint_claims,
+        imu_value,
+        term_info,
+        term_integrals,
+        weighted_term_integrals,
+    )
+    rows: list[list[object]] = []
+    cache: dict[tuple[object, ...], dict[str, FloatArray]] = {}
+
+    def add(c: Any, imu_k: int, ints: Callable[[str], dict[str, FloatArray]], period: float) -> None:
+        info = term_info(c.term)
+        left = _left_over(ints(c.mode)[c.term], c.components, imu_value(sc.imus[imu_k], c.term), period,
+                          info.sensor)
+        rows.append([c.scheme, c.mode, c.claim, float(c.residual), float(c.tolerance),
+                     "ok" if c.passed else "FAIL", left])
+
+    def scheme_ints(scheme: Any) -> Callable[[str], dict[str, FloatArray]]:
+        def f(mode: str) -> dict[str, FloatArray]:
+            key = ("scheme", scheme.name, mode)
+            if key not in cache:
+                cache[key] = term_integrals(scheme, lat=sc.latitude, mode=mode)
+            return cache[key]
+        return f
     if sc.scheme is not None:
-        results += check_claims(sc.scheme, lat=sc.latitude)
+        for c in check_claims(sc.scheme, lat=sc.latitude):
+            add(c, 0, scheme_ints(sc.scheme), sc.scheme.period)
     elif sc.schedule is not None:
-        for s in dict((s.name, s) for s in sc.schedule.schemes).values():
-            results += check_claims(s, lat=sc.latitude)
+        first: dict[str, tuple[int, Any]] = {}      # a member scheme's claims, with the first IMU that runs it
+        for k, s in enumerate(sc.schedule.schemes):
+            first.setdefault(s.name, (k, s))
+        for k, s in first.values():
+            for c in check_claims(s, lat=sc.latitude):
+                add(c, k, scheme_ints(s), s.period)
         pol = sc.policy if isinstance(sc.policy, str) else None
         policies = [pol] if pol is not None else list(sc.schedule.cancels_policies)
-        results += check_joint_claims(sc.schedule, sc.latitude, policies=policies)
-    return [[c.scheme, c.mode, c.claim, float(c.residual), float(c.tolerance), "ok" if c.passed else "FAIL"]
-            for c in results]
+        for policy in policies:
+            sel = Selector(sc.schedule, policy)
+            for c in check_joint_claims(sc.schedule, sc.latitude, policies=[policy]):
+                k = int(c.scheme.split(" / IMU ")[1].split(" / ")[0]) - 1
+
+                def fused(mode: str, k: int = k, sel: Any = sel, policy: str = policy) -> dict[str, FloatArray]:
+                    key = ("fused", policy, k, mode)
+                    if key not in cache:
+                        cache[key] = weighted_term_integrals(sel, k, lat=sc.latitude, mode=mode)
+                    return cache[key]
+                add(c, k, fused, sel.period)
+    return rows
 
 
 def _settings(sc: "Scenario", path: str) -> dict[str, object]:
@@ -341,9 +389,12 @@ def render(res: Mapping[str, Any], directory: str, scenarios: Sequence["Scenario
         if S["claims"]:
             blocks.append(Table(f"{base}_claims", f"Cancellation claims of the scheme at the scenario's latitude "
                                 f"({S['settings']['latitude_deg']:g} deg): {name}",
-                                ["subject", "mode", "claim", "residual", "tolerance", "result"], S["claims"],
+                                ["subject", "mode", "claim", "residual", "tolerance", "result",
+                                 "left over with the IMU's value"], S["claims"],
                                 note="Residual: the uncancelled cycle integral over the integral of |input| "
-                                     "(dimensionless, docs/modulation.md)."))
+                                     "(dimensionless, docs/modulation.md). Left over: that uncancelled integral "
+                                     "times the scenario's IMU value of the error, over the cycle: the constant "
+                                     "error it leaves, in deg/h for gyros and ug for accelerometers."))
         else:
             blocks.append("The scheme declares nothing to cancel (no [cancels] table), or the IMU is strapdown.")
         blocks.append(add(f"{base}_errors", errors_figure(S), f"{name}: navigation errors over the run."))
