@@ -17,7 +17,7 @@ def paper_report(tmp_path_factory):
     (the report tests and the installed-wheel test share it)."""
     from rinscov.report import paper, ship
     d = tmp_path_factory.mktemp("paper")
-    # the ships' truth runs over 12 h here (the committed report's are 72 h: test_report_paper.py checks
+    # the ships' truth runs over 6 h here (the committed report's are 72 h: test_report_paper.py checks
     # its tables): 6 x 45 s of CPU would otherwise be most of the suite's longest test process
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(ship, "TRUTH_HOURS", SUITE_SHIP_TRUTH_HOURS)
@@ -25,7 +25,7 @@ def paper_report(tmp_path_factory):
     return str(d), html
 
 
-SUITE_SHIP_TRUTH_HOURS = 12.0
+SUITE_SHIP_TRUTH_HOURS = 6.0
 
 
 @pytest.fixture(scope="session")

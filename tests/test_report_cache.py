@@ -27,6 +27,9 @@ from conftest import ROOT
 
 # one process computes the short results for this module and tests/test_figures.py
 pytestmark = pytest.mark.xdist_group("short_paper_results")
+# each of these renders the whole report again (about 10 s): make test runs them, the floors
+# run (the libraries at their minimum versions) keeps the cache-format tests and one render
+RENDERS = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")
@@ -180,6 +183,7 @@ def test_warm_run_touches_nothing(report, monkeypatch, no_pickle):
     assert (report / "manifest.json").read_bytes() == before and no_pickle == []
 
 
+@RENDERS
 def test_deleted_figure_is_restored_from_the_cache(report, computes, no_pickle):
     before = _manifest(report)
     os.unlink(report / "fig12_position.png")
@@ -190,6 +194,7 @@ def test_deleted_figure_is_restored_from_the_cache(report, computes, no_pickle):
     assert paper.damaged_files(str(report), before) == []
 
 
+@RENDERS
 def test_edited_tables_are_restored(report, computes):
     before = _manifest(report)
     texts = {}
@@ -203,6 +208,7 @@ def test_edited_tables_are_restored(report, computes):
     assert all(path.read_text() == text for path, text in texts.items()) and _manifest(report) == before
 
 
+@RENDERS
 def test_truncated_cache_is_recomputed_with_the_same_numbers(report, computes, results):
     before = _manifest(report)
     js, npz = _cache(report)
@@ -218,6 +224,7 @@ def test_truncated_cache_is_recomputed_with_the_same_numbers(report, computes, r
     assert paper.damaged_files(str(report), after) == []
 
 
+@RENDERS
 def test_damaged_manifest_is_rewritten(report, computes):
     before = _manifest(report)
     for text in ("{\"format\": \"rinscov-report-man", json.dumps({"key": _key(), "html": "index.html"})):
@@ -227,6 +234,7 @@ def test_damaged_manifest_is_rewritten(report, computes):
     assert computes == []
 
 
+@RENDERS
 def test_other_key_recomputes(report, computes, monkeypatch):
     monkeypatch.setattr(paper, "cache_key", lambda extra=(): "0123456789abcdef")
     paper.build("paper", out_dir=str(report), progress=False)
@@ -322,6 +330,7 @@ def test_unusable_cache_is_ignored_without_running_code(report, kind, tmp_path, 
     assert no_pickle == [] and not marker.exists()
 
 
+@RENDERS
 @pytest.mark.parametrize("kind", ["truncated json", "pickle as npz"])
 def test_build_recomputes_over_an_unusable_cache(report, kind, tmp_path, computes, no_pickle):
     before = _manifest(report)
@@ -334,6 +343,7 @@ def test_build_recomputes_over_an_unusable_cache(report, kind, tmp_path, compute
     assert paper.load_cache(str(report / "cache"), _key()) is not None
 
 
+@RENDERS
 def test_a_pickled_cache_of_the_old_format_is_ignored_and_removed(report, tmp_path, computes, no_pickle):
     marker = tmp_path / "code-ran"
     js, npz = _cache(report)
@@ -351,6 +361,7 @@ def test_loading_a_good_cache_never_calls_pickle(report, results, no_pickle):
     assert no_pickle == []
 
 
+@RENDERS
 def test_cached_results_that_do_not_render_are_recomputed(report, computes, results):
     before = _manifest(report)
     broken = dict(results, linear={})                   # well-formed data, not what render needs
@@ -388,6 +399,7 @@ sys.exit(main(sys.argv[1:]))
 """
 
 
+@RENDERS
 def test_sigterm_during_the_final_write_leaves_the_report_whole(report, tmp_path, computes):
     driver = tmp_path / "driver.py"
     driver.write_text(SLOW_MANIFEST)
