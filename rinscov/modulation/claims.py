@@ -2,7 +2,7 @@
 claims and the check of what a scheme declares it cancels.
 """
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -82,6 +82,10 @@ class ClaimResult:
         ``|input|`` over the cycle; 0 when the input is never excited
     tolerance : float
     passed : bool, ``residual <= tolerance``
+    integral : (3,) array, the term's cycle integral in b (units of
+        :func:`term_integrals`), from which the residual is made
+    imu : int or None, the IMU (from 0) of a joint schedule's fused-data
+        claim; None for a scheme's own claim
     """
     scheme: str
     mode: str
@@ -91,6 +95,8 @@ class ClaimResult:
     residual: float
     tolerance: float
     passed: bool
+    integral: FloatArray = field(default_factory=lambda: np.zeros(3), compare=False)
+    imu: int | None = None
 
 
 def _input_key(t: Term) -> InputKey:
@@ -166,7 +172,8 @@ def check_claims(scheme: Scheme, lat: float = CHECK_LAT, C_nb: ArrayLike | None 
         ints, absin = _closed(tl, tl.lag, tl.lag + tl.period, lat, C_nb, mode, terms)
         for claim, (term, comps) in zip(claims, parsed):
             r = residual(ints[term], comps, absin, term)
-            results.append(ClaimResult(scheme.name, mode, claim, term, tuple(comps), r, tol, r <= tol))
+            results.append(ClaimResult(scheme.name, mode, claim, term, tuple(comps), r, tol, r <= tol,
+                                       np.asarray(ints[term], dtype=float)))
     return results
 
 
@@ -207,5 +214,6 @@ def check_joint_claims(schedule: JointSchedule, lat: float = CHECK_LAT, C_nb: Ar
                 for claim, (term, comps) in zip(claims, parsed):
                     r = residual(ints[term], comps, absin, term)
                     out.append(ClaimResult(f"{schedule.name} / IMU {k + 1} / {policy}", mode, claim, term,
-                                           tuple(comps), r, canc.tolerance, r <= canc.tolerance))
+                                           tuple(comps), r, canc.tolerance, r <= canc.tolerance,
+                                           np.asarray(ints[term], dtype=float), k))
     return out

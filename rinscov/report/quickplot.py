@@ -27,6 +27,7 @@ def _result_figure(path: str) -> "MplFigure":
 
     from ..truth.results import MonteCarloResult, ResultFileError, TruthResult, _read
     from .figures import COLORS
+    from .scenarios import errors_figure
     keys = _read(path).keys()
     if "position_error" in keys:
         r = TruthResult.load(path)
@@ -52,12 +53,6 @@ def _result_figure(path: str) -> "MplFigure":
     raise ResultFileError(f"{path}: not a rinscov truth or Monte Carlo result (no position_error or errors)")
 
 
-def errors_figure(S: Any, deterministic_label: str = "deterministic (stated values)") -> "MplFigure":
-    """The scenario reports' error figure (:func:`rinscov.report.scenarios.errors_figure`)."""
-    from .scenarios import errors_figure as fig_of
-    return fig_of(S, deterministic_label)
-
-
 def figure_of(path: str, allow_large: bool = False) -> "MplFigure":
     """The figure of ``path`` (a scenario, truth result or Monte Carlo result file).
 
@@ -72,7 +67,7 @@ def figure_of(path: str, allow_large: bool = False) -> "MplFigure":
         return _result_figure(path)
     from .. import worksize
     from ..linear.propagate import propagate_scenario
-    from .scenarios import load_scenarios
+    from .scenarios import errors_figure, load_scenarios
     sc = load_scenarios([path])[0]
     worksize.check(worksize.linear_work(sc, keep_covariance=False), allow_large=allow_large)
     r = propagate_scenario(sc, covariance=True, keep_covariance=False)

@@ -114,56 +114,23 @@ def _claims(sc: "Scenario") -> list[list[object]]:
     at the scenario's latitude: subject, mode, claim, residual, tolerance,
     ok, and what is left over in physical units with the scenario's IMU
     values (:func:`_left_over`)."""
-    from ..fusion import Selector
-    from ..modulation import (
-        check_claims,
-        check_joint_claims,
-        imu_value,
-        term_info,
-        term_integrals,
-        weighted_term_integrals,
-    )
-    rows: list[list[object]] = []
-    cache: dict[tuple[object, ...], dict[str, FloatArray]] = {}
-
-    def add(c: Any, imu_k: int, ints: Callable[[str], dict[str, FloatArray]], period: float) -> None:
-        info = term_info(c.term)
-        left = _left_over(ints(c.mode)[c.term], c.components, imu_value(sc.imus[imu_k], c.term), period,
-                          info.sensor)
-        rows.append([c.scheme, c.mode, c.claim, float(c.residual), float(c.tolerance),
-                     "ok" if c.passed else "FAIL", left])
-
-    def scheme_ints(scheme: Any) -> Callable[[str], dict[str, FloatArray]]:
-        def f(mode: str) -> dict[str, FloatArray]:
-            key = ("scheme", scheme.name, mode)
-            if key not in cache:
-                cache[key] = term_integrals(scheme, lat=sc.latitude, mode=mode)
-            return cache[key]
-        return f
+    from ..modulation import check_claims, check_joint_claims, imu_value, term_info
+    results: list[tuple[Any, int, float]] = []          # (claim, IMU index, cycle)
     if sc.scheme is not None:
-        for c in check_claims(sc.scheme, lat=sc.latitude):
-            add(c, 0, scheme_ints(sc.scheme), sc.scheme.period)
+        results += [(c, 0, sc.scheme.period) for c in check_claims(sc.scheme, lat=sc.latitude)]
     elif sc.schedule is not None:
         first: dict[str, tuple[int, Any]] = {}      # a member scheme's claims, with the first IMU that runs it
         for k, s in enumerate(sc.schedule.schemes):
             first.setdefault(s.name, (k, s))
         for k, s in first.values():
-            for c in check_claims(s, lat=sc.latitude):
-                add(c, k, scheme_ints(s), s.period)
+            results += [(c, k, s.period) for c in check_claims(s, lat=sc.latitude)]
         pol = sc.policy if isinstance(sc.policy, str) else None
         policies = [pol] if pol is not None else list(sc.schedule.cancels_policies)
-        for policy in policies:
-            sel = Selector(sc.schedule, policy)
-            for c in check_joint_claims(sc.schedule, sc.latitude, policies=[policy]):
-                k = int(c.scheme.split(" / IMU ")[1].split(" / ")[0]) - 1
-
-                def fused(mode: str, k: int = k, sel: Any = sel, policy: str = policy) -> dict[str, FloatArray]:
-                    key = ("fused", policy, k, mode)
-                    if key not in cache:
-                        cache[key] = weighted_term_integrals(sel, k, lat=sc.latitude, mode=mode)
-                    return cache[key]
-                add(c, k, fused, sel.period)
-    return rows
+        results += [(c, cast(int, c.imu), sc.schedule.period)      # a fused-data claim names its IMU
+                    for c in check_joint_claims(sc.schedule, sc.latitude, policies=policies)]
+    return [[c.scheme, c.mode, c.claim, float(c.residual), float(c.tolerance), "ok" if c.passed else "FAIL",
+             _left_over(c.integral, c.components, imu_value(sc.imus[k], c.term), period, term_info(c.term).sensor)]
+            for c, k, period in results]
 
 
 def _settings(sc: "Scenario", path: str) -> dict[str, object]:
