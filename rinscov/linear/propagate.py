@@ -1346,6 +1346,9 @@ class PropagationResult:
         CEP50, 0.95: CEP95) from the east-north covariance, m; None without
         covariance.
 
+        One quadrature root-finding per output time (about a millisecond
+        each): give ``index`` for the times wanted on a long grid.
+
         Parameters
         ----------
         p : float, probability in (0, 1)
