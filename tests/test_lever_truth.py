@@ -232,9 +232,9 @@ def test_monte_carlo_run_uses_the_offsets():
     cfg0 = config_from_scenario(sc, sample_rate=RATE, noise=True, duration=600.0, output_interval=60.0)
     def seed():
         return np.random.SeedSequence(17)      # fresh: spawning advances a SeedSequence
-    e0, p0, _ = run_one(cfg0, seed())
+    e0, p0, _, _ = run_one(cfg0, seed())
     cfg = cfg0.replace(lever_arms=LeverArms(imus=ARMS, sigma=0.5))
-    e1, p1, _ = run_one(cfg, seed())
+    e1, p1, _, _ = run_one(cfg, seed())
     np.testing.assert_array_equal(p1, p0)                # IMU draws unchanged
     param_ss, noise_ss = seed().spawn(2)
     g = np.random.Generator(np.random.PCG64(param_ss))
@@ -246,7 +246,7 @@ def test_monte_carlo_run_uses_the_offsets():
     assert np.max(np.abs(e1 - e0)) > 0                    # 0.5 m survey errors act
     # no survey sigma: the run keeps zero offsets (the true arms are the surveyed ones)
     cfg2 = cfg0.replace(lever_arms=LeverArms(imus=ARMS))
-    e2, _, _ = run_one(cfg2, seed())
+    e2, _, _, _ = run_one(cfg2, seed())
     ref2 = simulate(cfg2.replace(imus=imus, log=log), _seed_sequence=seed().spawn(2)[1]).states
     np.testing.assert_array_equal(e2, ref2)
 

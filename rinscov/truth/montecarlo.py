@@ -54,32 +54,44 @@ from .. import parallel
 from ..checks import FloatArray
 from .config import TruthConfig, TruthConfigError
 from .inject import draw_errors, draw_lever_offsets, draw_log, parameter_vector
-from .results import MonteCarloResult, run_metadata
+from .results import MonteCarloResult, TruthResult, run_metadata
 from .simulate import simulate
 
-_RunOutput: TypeAlias = tuple[FloatArray, FloatArray, FloatArray]      # errors, parameters, time
-_Task: TypeAlias = tuple[int, TruthConfig, np.random.SeedSequence, str]   # index, config, run seed, draw
+_RunOutput: TypeAlias = tuple[FloatArray, FloatArray, FloatArray, object]   # errors, parameters, time, extra
+Runner: TypeAlias = Callable[[TruthConfig, np.random.Generator, np.random.SeedSequence], tuple[TruthResult, object]]
+"""Runs one drawn configuration instead of :func:`simulate`: called as
+``runner(config, rng, noise_seed)`` with the parameter generator after the
+draws (for anything more the runner draws) and the run's noise seed; returns
+the truth result and anything picklable kept per run (``MonteCarloResult.extra``)."""
+_Task: TypeAlias = tuple[int, TruthConfig, np.random.SeedSequence, str, Runner | None]
 
 
-def run_one(config: TruthConfig, run_seed: np.random.SeedSequence, draw: str = "normal") -> _RunOutput:
-    """One Monte Carlo run: ``(errors (n_t, 9), parameters (n_imu, 30), time)``."""
+def run_one(config: TruthConfig, run_seed: np.random.SeedSequence, draw: str = "normal",
+            runner: Runner | None = None) -> _RunOutput:
+    """One Monte Carlo run: ``(errors (n_t, 9), parameters (n_imu, 30), time, extra)``."""
     param_ss, noise_ss = run_seed.spawn(2)
     rng = np.random.Generator(np.random.PCG64(param_ss))
     imus = tuple(draw_errors(i, rng, draw) for i in config.imus)
     log = draw_log(config.log, rng, draw) if config.log is not None else None      # after the IMUs' draws
     offsets = draw_lever_offsets(config.lever_arms, len(imus), rng)                 # after the log's
-    res = simulate(config.replace(imus=imus, log=log, lever_offsets=offsets), _seed_sequence=noise_ss)
-    return res.states, np.stack([parameter_vector(i) for i in imus]), res.time
+    drawn = config.replace(imus=imus, log=log, lever_offsets=offsets)
+    extra: object = None
+    if runner is None:
+        res = simulate(drawn, _seed_sequence=noise_ss)
+    else:
+        res, extra = runner(drawn, rng, noise_ss)
+    return res.states, np.stack([parameter_vector(i) for i in imus]), res.time, extra
 
 
 def _task(args: _Task) -> tuple[int, _RunOutput]:
-    index, config, run_seed, draw = args
-    return index, run_one(config, run_seed, draw)
+    index, config, run_seed, draw, runner = args
+    return index, run_one(config, run_seed, draw, runner)
 
 
 def monte_carlo(config: TruthConfig, n_runs: int, workers: int | None = None, scheduler: object | None = None,
                 progress: Callable[[int, int], object] | None = None,
-                seed: int | np.random.SeedSequence | None = None, draw: str = "normal") -> MonteCarloResult:
+                seed: int | np.random.SeedSequence | None = None, draw: str = "normal",
+                runner: Runner | None = None) -> MonteCarloResult:
     """N truth runs with randomly drawn sensor errors.
 
     Parameters
@@ -96,6 +108,8 @@ def monte_carlo(config: TruthConfig, n_runs: int, workers: int | None = None, sc
     progress : callable or None, ``progress(done, total)``
     seed : int, SeedSequence or None (fresh entropy, recorded in the metadata)
     draw : {"normal", "sign"}
+    runner : Runner or None, runs each drawn configuration (default
+        :func:`simulate`); picklable for worker processes
 
     Returns
     -------
@@ -108,7 +122,7 @@ def monte_carlo(config: TruthConfig, n_runs: int, workers: int | None = None, sc
     if draw not in ("normal", "sign"):
         raise TruthConfigError(f"draw must be 'normal' or 'sign', got {draw!r}")
     root = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-    tasks = [(r, config, s, draw) for r, s in enumerate(root.spawn(n_runs))]
+    tasks = [(r, config, s, draw, runner) for r, s in enumerate(root.spawn(n_runs))]
     t_wall = _time.perf_counter()
     results = cast(list[_RunOutput], [None] * n_runs)      # every run's slot is filled before it is read
     done = 0
@@ -134,7 +148,8 @@ def monte_carlo(config: TruthConfig, n_runs: int, workers: int | None = None, sc
     params = np.stack([r[1] for r in results])
     meta = run_metadata(config, root, n_runs=n_runs, draw=draw, executed_on=where,
                         wall_time=_time.perf_counter() - t_wall)
-    return MonteCarloResult(time=results[0][2], errors=errors, parameters=params, metadata=meta)
+    extra = tuple(r[3] for r in results) if runner is not None else ()
+    return MonteCarloResult(time=results[0][2], errors=errors, parameters=params, metadata=meta, extra=extra)
 
 
 SAMPLES_PER_SECOND = 1.2e7

@@ -207,11 +207,14 @@ class MonteCarloResult:
     parameters : (n_runs, n_imu, 30) drawn constant error parameters
         (gyro then accel, :data:`rinscov.imu.PARAMETERS` order each)
     metadata : dict
+    extra : tuple, what a Monte Carlo's runner kept per run (empty without
+        one; not written to files)
     """
     time: FloatArray
     errors: FloatArray
     parameters: FloatArray
     metadata: dict[str, Any] = field(default_factory=dict)
+    extra: tuple[Any, ...] = ()
 
     @property
     def n_runs(self) -> int:

@@ -5,6 +5,7 @@ compiled loop :func:`rinscov.truth._kernels.run` chunk by chunk (the chunk
 only sets how often ``progress`` is called and how many normals are held in
 memory; the output does not depend on it).
 """
+import math
 import time as _time
 from collections.abc import Callable
 from typing import cast
@@ -51,8 +52,16 @@ def _selector_arrays(config: TruthConfig, sample_rate: float) -> tuple[FloatArra
     return starts, W, float(T)
 
 
-class _Run:
-    """Everything the compiled loop needs for one configuration."""
+class TruthRun:
+    """One truth run, advanced sample by sample on demand.
+
+    Besides stepping (:meth:`advance`), a run exposes what a navigation
+    filter acting on the navigator needs: the current errors
+    (:meth:`errors`), resets of the navigation state (:meth:`correct`) and
+    compensation of the sensor outputs (:meth:`compensate`).  The
+    configuration's errors stay those of the IMUs; the compensation is held
+    beside them.
+    """
 
     def __init__(self, config: TruthConfig, seed_sequence: np.random.SeedSequence | None = None) -> None:
         self.config = config
@@ -91,6 +100,8 @@ class _Run:
         mo = self.mounts
         K.record(self.out, 0, 0.0, self.mode, self.kind, self.vf, self.nav, self.truth, self.mst, self.ms,
                  mo.mint, mo.pc, mo.geo, np.zeros((4, 3, 3)))
+        self.i = 0                      # next sample to run
+        self._row = np.zeros((1, K.N_OUT))
 
     def _damping(self, config: TruthConfig) -> None:
         """Arrays of the horizontal damping and the log (see
@@ -150,6 +161,101 @@ class _Run:
               self.sstart, self.sw, self.sper, self.selst, self.nav, self.truth, self.gl,
               self.nsub, ALGORITHMS[c.algorithm], c.output_every, self.out, self.orow,
               self.dmp, self.dst, self.lgen, self.lgp, self.lgs)
+        self.i = i0 + n
+
+    def advance(self, i_end: int, progress: Callable[[int, int], object] | None = None,
+                chunk: int = CHUNK) -> None:
+        """Run the samples up to (not including) ``i_end``, ``chunk`` at a time."""
+        n = self.config.n_samples
+        if not self.i <= i_end <= n:
+            raise ValueError(f"cannot advance from sample {self.i} to {i_end} (run of {n} samples)")
+        while self.i < i_end:
+            self.step(self.i, min(chunk, i_end - self.i))
+            if progress is not None:
+                progress(self.i, n)
+
+    @property
+    def time(self) -> float:
+        """Time reached, s (the end of the last sample run)."""
+        return self.i / self.fs
+
+    def errors(self) -> FloatArray:
+        """Errors of the navigation now (:data:`rinscov.truth._kernels.N_OUT`,):
+        time, position E N U (m), velocity E N U (m/s), ``phi`` E N U (rad),
+        latitude and longitude (rad), the layout of a recorded row."""
+        mo = self.mounts
+        K.record(self._row, 0, self.time, self.mode, self.kind, self.vf, self.nav, self.truth, self.mst,
+                 self.ms, mo.mint, mo.pc, mo.geo, np.zeros((4, 3, 3)))
+        return self._row[0].copy()
+
+    def correct(self, phi: FloatArray, dv: FloatArray, dlat: float, dlon: float, dh: float) -> None:
+        """Reset the navigation state by estimated errors (computed minus
+        true): the attitude is rotated by ``phi`` (rad, ENU; ``C_nb <- exp([phi
+        x]) C_hat_nb``, which removes an error ``C_hat_nb = (I - [phi x]) C_nb``
+        to first order), ``dv`` (m/s, ENU) is subtracted from the velocity,
+        ``dlat``, ``dlon`` (rad) and ``dh`` (m) from the position.  A fixed
+        vertical channel keeps its true height and vertical velocity.  The
+        damping network's state follows the velocity (its lag ``z - v`` is
+        kept), and the coning and sculling history is left as it is: it
+        holds body increments, which a reset does not change."""
+        nav = self.nav
+        c = K._quat_rv(float(phi[0]), float(phi[1]), float(phi[2]))
+        q = K._qmul(*c, nav[0], nav[1], nav[2], nav[3])
+        nrm = 1.0 / math.sqrt(sum(x * x for x in q))
+        nav[0:4] = [x * nrm for x in q]
+        fixed = self.config.vertical == "fixed"
+        nav[4:6] -= dv[:2]
+        nav[30:32] -= dv[:2]
+        if not fixed:
+            nav[6] -= dv[2]
+            nav[11] -= dh
+        K._kahan(nav, 7, -float(dlat))
+        K._kahan(nav, 9, -float(dlon))
+
+    def compensate(self, imu: int, sensor: str, bias: FloatArray, scale: FloatArray, asym: FloatArray,
+                   misalignment: FloatArray) -> None:
+        """Subtract estimated constant errors of one triad (``sensor`` "gyro"
+        or "accel" of IMU ``imu``, 0-based; SI, the terms of paper eqs. 6-8,
+        ``misalignment`` (3, 3) with a zero diagonal) from its output.  The
+        correction is applied to the error terms, i.e. computed with the true
+        input instead of the measured one: the two differ by the estimate
+        times the sensor error, second order (1e-10 relative for 10 ppm
+        terms)."""
+        s = SENSORS.index(sensor)
+        e = self.errs.ep[imu, s]
+        e[0] -= scale
+        e[1] -= asym
+        e[2] -= bias
+        e[6:9] -= misalignment + np.diag(scale)
+
+    def compensate_markov(self, imu: int, sensor: str, b: FloatArray) -> None:
+        """Subtract an estimate of the Gauss-Markov bias states of one triad
+        (3,): the residual decays and is driven as the state itself."""
+        self.streams.sst[imu, SENSORS.index(sensor), 0] -= b
+
+    def markov_state(self, imu: int, sensor: str) -> FloatArray:
+        """The Gauss-Markov bias state of one triad now, less what was
+        compensated (3,)."""
+        return self.streams.sst[imu, SENSORS.index(sensor), 0].copy()
+
+    def rerecord(self) -> None:
+        """Record the errors now again into the last output row, if that row
+        is at the current time (after a reset at an output time)."""
+        r = int(self.orow[0]) - 1
+        if abs(self.out[r, 0] - self.time) <= 0.5 / self.fs:
+            self.out[r] = self.errors()
+
+    def result(self, wall_time: float) -> TruthResult:
+        """The recorded errors (after the samples run so far, which must be all)."""
+        out = self.out
+        meta = run_metadata(self.config, self.seed_sequence, wall_time=wall_time, n_samples=self.config.n_samples)
+        return TruthResult(time=out[:, 0].copy(), position_error=out[:, 1:4].copy(),
+                           velocity_error=out[:, 4:7].copy(), attitude_error=out[:, 7:10].copy(),
+                           lat_error=out[:, 10].copy(), lon_error=out[:, 11].copy(), metadata=meta)
+
+
+_Run = TruthRun
+SENSORS = ("gyro", "accel")
 
 
 def simulate(config: TruthConfig, progress: Callable[[int, int], object] | None = None, chunk: int = CHUNK,
@@ -169,16 +275,6 @@ def simulate(config: TruthConfig, progress: Callable[[int, int], object] | None 
     TruthResult
     """
     t_wall = _time.perf_counter()
-    run = _Run(config, _seed_sequence)
-    n = config.n_samples
-    for i0 in range(0, n, chunk):
-        c = min(chunk, n - i0)
-        run.step(i0, c)
-        if progress is not None:
-            progress(i0 + c, n)
-    out = run.out
-    meta = run_metadata(config, run.seed_sequence, wall_time=_time.perf_counter() - t_wall,
-                        n_samples=n)
-    return TruthResult(time=out[:, 0].copy(), position_error=out[:, 1:4].copy(),
-                       velocity_error=out[:, 4:7].copy(), attitude_error=out[:, 7:10].copy(),
-                       lat_error=out[:, 10].copy(), lon_error=out[:, 11].copy(), metadata=meta)
+    run = TruthRun(config, _seed_sequence)
+    run.advance(config.n_samples, progress, chunk)
+    return run.result(_time.perf_counter() - t_wall)

@@ -1,0 +1,179 @@
+"""The closed-loop error-state filter on the nonlinear truth.
+
+What is checked, and against what:
+
+* the navigator's reset and the sensor compensation (the filter's two
+  actuators) against their definitions: a reset by the current error leaves
+  none; compensating a bias equals a run without it;
+* the filter's own covariance against ``rinscov kalman`` (the analysis,
+  whose optimal update is filterpy's; here the filter's own Joseph update);
+* the real filter's true errors against its covariance over a seeded Monte
+  Carlo: NEES and NIS inside their chi-square bands at every update, the
+  Monte Carlo RMS inside the band of the predicted sigma, before and after
+  each fix (the paper's joint scheme with fixes; Bar-Shalom et al. 2001,
+  sec. 5.4);
+* a mismatched filter: the consider analysis predicts the Monte Carlo RMS
+  (the filter's own covariance does not), and an overconfident filter fails
+  NEES, so the consistency test can fail.
+
+Each test makes many band checks at once (one per update, before and after
+it): a 95 % band per check would fail a correct filter now and then (12
+checks: 46 % of seeds).  The checks of one test are therefore made at the
+family-wise 95 % level (Bonferroni: ``alpha = 0.05 / checks`` each); the
+failing cases fail by far more than that.
+"""
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from rinscov.closedloop import ClosedLoop, ClosedLoopError, monte_carlo_aided
+from rinscov.io.scenariofiles import load_scenario
+from rinscov.linear.kalman import kalman_scenario
+from rinscov.scenario import Aiding, FilterModel, Measurement
+from rinscov.simulation import config_from_scenario
+from rinscov.truth.simulate import TruthRun
+
+from conftest import model
+
+HOUR = 3600.0
+RUNS = 40
+
+
+def _paper(hours=6.0, interval=HOUR, sigma=10.0, filter_sigma=None, fm=None):
+    sc = load_scenario(model("scenarios", "paper_joint_fixes.toml"))
+    aid = Aiding((Measurement("position", sigma, interval, filter_sigma=filter_sigma),),
+                 filter=fm if fm is not None else FilterModel())
+    return replace(sc, duration=hours * HOUR, aiding=aid)
+
+
+def _cfg(sc, rate=10.0):
+    return config_from_scenario(sc, sample_rate=rate, seed=3, output_interval=600.0)
+
+
+def test_reset_by_the_current_error_leaves_none():
+    sc = _paper(hours=1.0)
+    run = TruthRun(config_from_scenario(sc, sample_rate=10.0, seed=1, output_interval=600.0).replace(
+        vertical="free", initial_attitude_error=(1e-4, -2e-4, 3e-4), initial_velocity_error=(0.1, -0.2, 0.05)))
+    run.advance(3000 * 10)
+    e = run.errors()
+    assert np.hypot(e[1], e[2]) > 10.0 and np.max(np.abs(e[7:10])) > 1e-5      # something to remove
+    run.correct(e[7:10], e[4:7], e[10], e[11], e[3])
+    after = run.errors()
+    # the attitude reset is exact to second order in phi (~1e-8 rad here): far below
+    assert np.max(np.abs(after[1:7])) < 1e-9 and np.max(np.abs(after[7:10])) < 1e-12
+
+
+def test_compensating_a_bias_equals_a_run_without_it():
+    sc = _paper(hours=1.0)
+    cfg = config_from_scenario(sc, sample_rate=10.0, seed=1, output_interval=600.0, noise=False)
+    a = TruthRun(cfg)
+    g = cfg.imus[0].gyro
+    a.compensate(0, "gyro", bias=g.bias, scale=g.scale, asym=g.asym, misalignment=g.misalignment)
+    a.advance(cfg.n_samples)
+    imu0 = replace(cfg.imus[0], gyro=replace(g, bias=np.zeros(3), scale=np.zeros(3), asym=np.zeros(3),
+                                             misalignment=np.zeros((3, 3))))
+    b = TruthRun(cfg.replace(imus=(imu0,) + cfg.imus[1:]))
+    b.advance(cfg.n_samples)
+    assert np.max(np.abs(a.out[:, 1:] - b.out[:, 1:])) < 1e-12
+
+
+def test_filter_covariance_is_the_analysis():
+    sc = _paper(hours=4.0)
+    fr = ClosedLoop(sc, _cfg(sc)).run()
+    kr = kalman_scenario(sc)
+    assert len(fr.time) == 4 and fr.rejected == 0
+    for k, t in enumerate(fr.time):
+        rec = kr._update_at(t)
+        for P, ref in ((fr.P_prior[k], rec.prior_horizontal), (fr.P_post[k], rec.post_horizontal)):
+            assert np.sqrt(P[6, 6] + P[7, 7]) == pytest.approx(ref, rel=1e-9)
+    # the truth's record holds the error just after each fix
+    i = np.searchsorted(fr.truth.time, fr.time)
+    assert np.allclose(fr.truth.position_error[i, :2], fr.error_post[:, 6:8], atol=1e-9)
+
+
+@pytest.fixture(scope="module")
+def optimal_mc():
+    sc = _paper()
+    return sc, monte_carlo_aided(sc, _cfg(sc), RUNS, seed=5, workers=1)
+
+
+def _alpha(mc, groups):
+    """Per-check significance for a family-wise 5 % over ``groups`` x updates checks."""
+    return 0.05 / (groups * len(mc.time))
+
+
+def test_real_filter_is_consistent(optimal_mc):
+    sc, mc = optimal_mc
+    assert mc.n_runs == RUNS and len(mc.time) == 6
+    a = _alpha(mc, 5)
+    # a fixed vertical channel: dv_U and dr_U are not states with a variance
+    assert list(mc.nav_index()) == [0, 1, 2, 3, 4, 6, 7]
+    kr = kalman_scenario(sc)
+    for side in ("prior", "post"):
+        b = mc.nees(side, alpha=a)
+        assert np.all(b.inside), (side, b.value, b.lower[0], b.upper[0])
+        pred = np.array([np.diag(getattr(kr._update_at(t), f"{side}_var")[:2]) for t in mc.time])
+        h = mc.horizontal_rms(side, predicted=pred, alpha=a)
+        assert np.all(h.inside), (side, h.value, h.lower, h.upper)
+    assert np.all(mc.nis_band(alpha=a).inside)
+    # the fixes do something: after them the error is about the fix sigma, before them ten times more
+    assert np.all(mc.horizontal_rms("post").value < 20.0) and np.all(mc.horizontal_rms("prior").value > 100.0)
+
+
+def test_overconfident_filter_fails_the_consistency_test():
+    """The same runs with a filter that believes its fixes to 2 m when they
+    are good to 10 m: its post-fix NEES leaves its band at every fix.  Its
+    NIS does not: the innovation is dominated by the prior error of ~150 m,
+    which the filter has right."""
+    sc = _paper(filter_sigma=2.0)
+    mc = monte_carlo_aided(sc, _cfg(sc), 20, seed=5, workers=1)
+    a = _alpha(mc, 2)
+    # the two horizontal position states are 5x larger than it believes: NEES ~ 5 + 2 x 25 = 55 of 7
+    assert np.all(mc.nees("post", alpha=a).value > 2 * mc.nees("post", alpha=a).upper)
+    assert np.all(mc.nis_band(alpha=a).inside)
+
+
+@pytest.mark.parametrize("fm", [FilterModel(ignores=("asym",)), FilterModel(sigma_scale=0.3)],
+                         ids=["ignores-asymmetry", "sigmas-x0.3"])
+def test_consider_analysis_predicts_the_mismatched_filter(fm):
+    sc = _paper(fm=fm)
+    mc = monte_carlo_aided(sc, _cfg(sc), RUNS, seed=7, workers=1)
+    kr = kalman_scenario(sc)
+    assert kr.consider
+    a = _alpha(mc, 2)
+    true_var = {}
+    for side in ("prior", "post"):
+        true_var[side] = np.array([getattr(kr._update_at(t), f"{side}_var")[:2] for t in mc.time])
+        h = mc.horizontal_rms(side, predicted=np.array([np.diag(v) for v in true_var[side]]), alpha=a)
+        assert np.all(h.inside), (side, h.value, h.lower, h.upper)
+    if fm.sigma_scale != 1.0:
+        # the filter's own belief is far from the truth, and NEES says so
+        own = np.sqrt(mc.P_prior[0, :, 6, 6] + mc.P_prior[0, :, 7, 7])
+        assert np.all(own < 0.5 * np.sqrt(true_var["prior"].sum(axis=1)))
+        assert np.all(mc.nees("prior").value > mc.nees("prior").upper)
+
+
+def test_gate_rejects_what_it_should():
+    """A filter that believes its sensors three times better than they are,
+    with a 99 % gate: the fix sets whose NIS exceeds chi2_2(0.99) = 9.21
+    are rejected and leave the covariance and the error as they were."""
+    sc = _paper(fm=FilterModel(sigma_scale=0.3))
+    fr = ClosedLoop(sc, _cfg(sc), gate=0.99).run(seed_sequence=np.random.SeedSequence(0))
+    assert np.array_equal(~fr.accepted, fr.nis > 9.2103)
+    assert 0 < fr.rejected < len(fr.time)
+    for k in np.flatnonzero(~fr.accepted):
+        assert np.array_equal(fr.P_post[k], fr.P_prior[k])
+        assert np.array_equal(fr.error_post[k], fr.error_prior[k])
+
+
+def test_refuses_what_it_cannot_run():
+    dvl = load_scenario(model("scenarios", "submarine_joint_dvl.toml"))
+    with pytest.raises(ClosedLoopError, match="velocity_log"):
+        ClosedLoop(dvl, config_from_scenario(dvl, sample_rate=10.0))
+    sc = _paper()
+    with pytest.raises(ClosedLoopError, match="probability"):
+        ClosedLoop(sc, _cfg(sc), gate=1.5)
+    odd = replace(sc, aiding=Aiding((Measurement("position", 10.0, 1234.56),)))
+    with pytest.raises(ClosedLoopError, match="inside a sample interval"):
+        ClosedLoop(odd, config_from_scenario(odd, sample_rate=1.0, output_interval=600.0))
