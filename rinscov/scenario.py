@@ -441,6 +441,9 @@ class Measurement:
         scenario's duration)
     filter_sigma : float or None, the noise sigma the filter assumes (None:
         ``sigma``, or for a velocity log without ``sigma`` the derived values)
+    outages : tuple of (start, end), s: no update at a time inside any of
+        these closed intervals (a GNSS outage, a stretch out of sight of
+        charted marks)
     """
     kind: str
     sigma: float | None
@@ -448,6 +451,7 @@ class Measurement:
     start: float | None = None
     end: float | None = None
     filter_sigma: float | None = None
+    outages: tuple[tuple[float, float], ...] = ()
 
     def __post_init__(self) -> None:
         if self.kind not in AIDING_KINDS:
@@ -472,6 +476,18 @@ class Measurement:
         if self.end is not None and self.end < self.first:
             raise ScenarioError(f"aiding {self.kind}: end {self.end:g} s comes before the first update "
                                 f"at {self.first:g} s", key="end")
+        outs = []
+        for o in self.outages:
+            if (len(o) != 2 or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                       and math.isfinite(v) for v in o)):
+                raise ScenarioError(f"aiding {self.kind}: an outage is a pair (start, end) of finite times, "
+                                    f"got {o!r}", key="outages")
+            a, b = float(o[0]), float(o[1])
+            if not 0.0 <= a < b:
+                raise ScenarioError(f"aiding {self.kind}: an outage must start at or after 0 and end after it "
+                                    f"starts, got {a:g} s to {b:g} s", key="outages")
+            outs.append((a, b))
+        object.__setattr__(self, "outages", tuple(outs))
 
     @property
     def first(self) -> float:
@@ -485,12 +501,15 @@ class Measurement:
         return self.sigma if self.filter_sigma is None else self.filter_sigma
 
     def times(self, duration: float) -> FloatArray:
-        """Update times in ``[first, min(end, duration)]``, s, (n,)."""
+        """Update times in ``[first, min(end, duration)]`` outside the outages, s, (n,)."""
         last = duration if self.end is None else min(self.end, duration)
         if self.first > last * (1.0 + 1e-12):
             return np.zeros(0)
         n = int(math.floor((last - self.first) / self.interval * (1.0 + 1e-12) + 1e-9))
-        return np.round(self.first + self.interval * np.arange(n + 1, dtype=float), 9).astype(float)
+        t = np.round(self.first + self.interval * np.arange(n + 1, dtype=float), 9).astype(float)
+        for a, b in self.outages:
+            t = t[(t < a - 1e-9) | (t > b + 1e-9)]
+        return t
 
 
 @dataclass(frozen=True)
@@ -564,9 +583,15 @@ class Aiding:
     ----------
     measurements : tuple of Measurement
     filter : FilterModel, what the filter assumes (default: the truth)
+    gate : float or None, probability of the chi-square innovation gate of
+        the truth filter (:mod:`rinscov.closedloop`): a measurement set whose
+        NIS exceeds that quantile of its dimension is rejected.  None: every
+        measurement is used.  The covariance analysis assumes none is
+        rejected (a rejection depends on the data).
     """
     measurements: tuple[Measurement, ...] = ()
     filter: FilterModel = field(default_factory=FilterModel)
+    gate: float | None = None
 
     def __post_init__(self) -> None:
         ms = (self.measurements,) if isinstance(self.measurements, Measurement) else tuple(self.measurements)
@@ -575,6 +600,10 @@ class Aiding:
         object.__setattr__(self, "measurements", ms)
         if not isinstance(self.filter, FilterModel):
             raise ScenarioError("aiding filter must be a FilterModel")
+        g = self.gate
+        if g is not None and (not isinstance(g, (int, float)) or isinstance(g, bool) or not 0.0 < g < 1.0):
+            raise ScenarioError(f"aiding gate must be a probability strictly between 0 and 1 (e.g. 0.999), "
+                                f"got {g!r}", key="gate")
 
 
 DEFAULT_BUDGET_TIMES = (3600.0, 86400.0, 259200.0)

@@ -144,15 +144,19 @@ def test_loops_scenario_and_plot(tmp_path, capsys):
 
 
 def test_commands_say_once_which_sections_they_do_not_use(tmp_path, capsys):
-    """No section of a scenario file is silently ignored: propagate and
-    simulate run unaided and say so for [aiding]; kalman uses it and is
-    quiet about it; a log with no external phase is named as unused."""
+    """No section of a scenario file is silently ignored: propagate runs
+    unaided and says so for [aiding], as simulate --free-inertial does, and
+    simulate over a run that ends before the first fix; kalman and simulate
+    use it and are quiet about it; a log with no external phase is named as
+    unused."""
     fixes = model("scenarios", "paper_joint_fixes.toml")
     assert main(["propagate", fixes, "--times", "1h", "--no-covariance", "--quiet"]) == 0
     err = capsys.readouterr().err
     assert err.count("[aiding] is not used by 'propagate'") == 1
-    assert main(["simulate", fixes, "--duration", "10 min", "--rate", "10", "--quiet"]) == 0
+    assert main(["simulate", fixes, "--duration", "10 min", "--rate", "10", "--quiet", "--free-inertial"]) == 0
     assert capsys.readouterr().err.count("[aiding] is not used by 'simulate'") == 1
+    assert main(["simulate", fixes, "--duration", "10 min", "--rate", "10", "--quiet"]) == 0
+    assert capsys.readouterr().err.count("no [aiding] update falls inside the 600 s run") == 1
     text = open(model("scenarios", "ship_joint_em_log.toml")).read().replace(
         'horizontal = "external"', 'horizontal = "undamped"').replace(
         '"../aids/', '"' + os.path.join(MODELS, "aids") + '/').replace('"../', '"' + MODELS + '/')

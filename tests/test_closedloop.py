@@ -163,14 +163,15 @@ def test_gate_rejects_what_it_should():
     assert np.array_equal(~fr.accepted, fr.nis > 9.2103)
     assert 0 < fr.rejected < len(fr.time)
     for k in np.flatnonzero(~fr.accepted):
-        assert np.array_equal(fr.P_post[k], fr.P_prior[k])
+        assert np.array_equal(fr.P_post[k], fr.P_prior[k]) and np.array_equal(fr.var_post[k], fr.var_prior[k])
         assert np.array_equal(fr.error_post[k], fr.error_prior[k])
 
 
 def test_refuses_what_it_cannot_run():
-    dvl = load_scenario(model("scenarios", "submarine_joint_dvl.toml"))
-    with pytest.raises(ClosedLoopError, match="velocity_log"):
-        ClosedLoop(dvl, config_from_scenario(dvl, sample_rate=10.0))
+    ship = load_scenario(model("scenarios", "ship_joint_internal.toml"))
+    ship = replace(ship, aiding=Aiding((Measurement("position", 10.0, 6 * HOUR),)))
+    with pytest.raises(ClosedLoopError, match="damping-loop"):
+        ClosedLoop(ship, config_from_scenario(ship, sample_rate=10.0))
     sc = _paper()
     with pytest.raises(ClosedLoopError, match="probability"):
         ClosedLoop(sc, _cfg(sc), gate=1.5)

@@ -19,7 +19,8 @@ from ..errors import RinscovError
 if TYPE_CHECKING:
     from ..checks import FloatArray
     from ..linear.propagate import PropagationResult
-    from ..scenario import Scenario
+    from ..scenario import Aiding, Scenario
+    from ..truth.config import TruthConfig
     from ..truth.results import MonteCarloResult, TruthResult
     from ..worksize import WorkSize
 
@@ -136,18 +137,22 @@ def _scenario(args: argparse.Namespace, work: Callable[..., "WorkSize"] | None =
     return sc
 
 
-def _unused_notes(sc: "Scenario", path: str, command: str) -> None:
+def _unused_notes(sc: "Scenario", path: str, command: str, aided: bool = False) -> None:
     """Say once, on stderr, which sections of the scenario ``command`` does not use
-    (nothing in a scenario file is silently ignored)."""
+    (nothing in a scenario file is silently ignored); ``aided``: the command
+    runs the scenario's aiding (``kalman``, ``simulate`` with the filter)."""
     notes = []
-    if sc.aiding is not None and command != "kalman":
+    aided = aided or command == "kalman"
+    if sc.aiding is not None and not aided:
         notes.append(f"[aiding] is not used by '{command}' (the navigation runs unaided, with the "
-                     "scenario's damping); 'rinscov kalman' analyses the aided case")
+                     "scenario's damping); 'rinscov kalman' analyses the aided case"
+                     + (", 'rinscov simulate' runs it" if command == "simulate" else ""))
     if sc.log is not None and "external" not in sc.navigation.uses:
-        aided = sc.aiding is not None and any(m.kind == "velocity_log" for m in sc.aiding.measurements)
-        if not (aided and command == "kalman"):
+        logs = sc.aiding is not None and any(m.kind == "velocity_log" for m in sc.aiding.measurements)
+        if not (logs and aided):
             notes.append("[aids.log] is not used: no [navigation] phase is external"
-                         + ("" if command == "kalman" else " (a velocity_log aiding is used by 'rinscov kalman' only)"))
+                         + ("" if aided else " (a velocity_log aiding is used by 'rinscov kalman' and 'rinscov "
+                                             "simulate')"))
     for n in notes:
         print(f"note: {path}: {n}", file=sys.stderr)
 
@@ -390,7 +395,18 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         raise ScenarioError("applies to a Monte Carlo run only; add --monte-carlo N", key=opt)
     duration = _times(args.duration, "--duration")[0] if args.duration else None
     sc = load_scenario(args.scenario)
-    _unused_notes(sc, args.scenario, "simulate")
+    aided = sc.aiding is not None and not args.free_inertial
+    if aided and duration is not None and duration < sc.duration:
+        from dataclasses import replace
+        aiding = cast("Aiding", sc.aiding)
+        kept = tuple(m for m in aiding.measurements if m.first <= duration * (1.0 + 1e-12))
+        if not kept:
+            print(f"note: {args.scenario}: no [aiding] update falls inside the {duration:g} s run: it runs "
+                  "without the filter", file=sys.stderr)
+            sc, aided = replace(sc, aiding=None), False
+        elif len(kept) < len(aiding.measurements):
+            sc = replace(sc, aiding=replace(aiding, measurements=kept))
+    _unused_notes(sc, args.scenario, "simulate", aided=aided)
     out = sc.output_step or 60.0
     if duration is not None and duration < out:
         raise ScenarioError(f"{duration:g} s is shorter than the output interval {out:g} s of "
@@ -406,7 +422,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
               f"({cfg.output_interval:g} s)", file=sys.stderr)
     progress = _progress("simulate", args.quiet)
     res: MonteCarloResult | TruthResult
-    if args.monte_carlo:
+    if aided:
+        res = _simulate_aided(sc, cfg, args, progress)
+    elif args.monte_carlo:
         from ..truth.montecarlo import monte_carlo
         res = monte_carlo(cfg, args.monte_carlo, workers=args.workers, scheduler=args.scheduler,
                           progress=progress, seed=args.seed)
@@ -433,6 +451,47 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         res.save(args.output)
         print(f"  written: {args.output}")
     return EXIT_OK
+
+
+def _simulate_aided(sc: "Scenario", cfg: "TruthConfig", args: argparse.Namespace,
+                    progress: Any) -> "MonteCarloResult | TruthResult":
+    """``rinscov simulate`` of a scenario with ``[aiding]``: the truth run(s)
+    with the closed-loop Kalman filter (:mod:`rinscov.closedloop`), the
+    updates printed, and for a Monte Carlo the statistics against the
+    filter's covariance and, for a mismatched filter, the analysis."""
+    import numpy as np
+
+    from .. import closedloop
+    from ..display import duration_text
+    from ..scenario import with_duration
+    if cfg.duration != sc.duration:
+        sc = with_duration(sc, cfg.duration)
+    aiding = cast("Aiding", sc.aiding)
+    kinds = ", ".join(f"{m.kind} every {duration_text(m.interval)}" for m in aiding.measurements)
+    try:
+        cl = closedloop.ClosedLoop(sc, cfg)
+    except closedloop.ClosedLoopError as exc:
+        raise RinscovError(f"{exc.message}; pass --free-inertial to run it without the filter",
+                           file=args.scenario) from None
+    head = (f"{sc.name}: {duration_text(cfg.duration)} at {cfg.sample_rate:g} Hz, closed-loop Kalman filter "
+            f"({cl.model.n} {cl.formulation} states) on {kinds}")
+    if not args.monte_carlo:
+        fr = cl.run(progress=progress)
+        print(f"{head}; seed {args.seed}, noise {'on' if cfg.noise else 'off'}")
+        print(fr.to_text())
+        return fr.truth
+    mc = closedloop.monte_carlo_aided(sc, cfg, args.monte_carlo, workers=args.workers, scheduler=args.scheduler,
+                                      progress=progress, seed=args.seed)
+    print(f"{head}; {mc.n_runs} Monte Carlo runs, root seed {args.seed} (each error term drawn from its stated "
+          "value as 1-sigma; noise on)")
+    predicted = None
+    if not aiding.filter.is_truth or any(m.filter_sigma is not None for m in aiding.measurements):
+        from ..linear.kalman import kalman_scenario
+        kr = kalman_scenario(sc, unaided=False)
+        predicted = {side: np.array([getattr(kr._update_at(t), f"{side}_var")[:2] for t in mc.time])
+                     for side in ("prior", "post")}
+    print(closedloop.aided_summary(mc, predicted))
+    return cast("MonteCarloResult", mc.runs)
 
 
 LINEAR_CHEAP_OPERATIONS = 3e7
@@ -760,6 +819,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--rate", type=_positive("Hz"), help="IMU sample rate, Hz (default 100)")
     s.add_argument("--duration", help="override the duration, e.g. 24h")
     s.add_argument("--seed", type=_seed, default=0, help="root seed of the noise and the draws (integer >= 0)")
+    s.add_argument("--free-inertial", action="store_true",
+                   help="ignore the scenario's [aiding]: no Kalman filter (by default it runs closed-loop)")
     s.add_argument("--output", metavar="FILE", help="result file (.nc or .mat)")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.add_argument("--allow-large", action="store_true", help="run even when the work estimate exceeds the limits")

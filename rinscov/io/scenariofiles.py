@@ -48,6 +48,7 @@ Layout (every quantity a string with its unit; unknown keys are errors)::
     start = "12 h"         # first fix (default: one interval)
     end = "72 h"           # no fix after (default: the duration)
     filter_sigma = "10 m"  # what the filter assumes (default: sigma)
+    outages = [["30 h", "40 h"]]   # no fix inside these intervals (GNSS outage)
 
     [aiding.zero_velocity] # velocity = 0 at mooring (same keys; sigma a speed)
     sigma = "0.01 m/s"
@@ -61,6 +62,9 @@ Layout (every quantity a string with its unit; unknown keys are errors)::
     [aiding.velocity_log]  # the [aids.log] log / DVL, three log axes (needs [aids.log])
     interval = "1 s"
     sigma = "0.01 m/s"     # optional: default the log's noise / sqrt(interval) per axis
+
+    [aiding]
+    gate = 0.999           # chi-square innovation gate of the truth filter (default: none)
 
     [aiding.filter]        # the filter's model (consider analysis); default: the truth
     imus = ["../imu/other.toml"]   # or imu = "..."; default: the scenario's
@@ -141,8 +145,8 @@ for _ax in ("yaw", "pitch", "roll"):
     _VEHICLE.update({f"{_ax}_amplitude": "angle", f"{_ax}_period": "time", f"{_ax}_phase": "angle"})
 _VERTICAL = ("mode", "time_constant", "damping", "order")
 _INITIAL = {"attitude": "angle", "velocity": "speed", "position": "length"}
-_AIDING = AIDING_KINDS + ("filter",)
-_MEASUREMENT = ("sigma", "interval", "start", "end", "filter_sigma")
+_AIDING = AIDING_KINDS + ("filter", "gate")
+_MEASUREMENT = ("sigma", "interval", "start", "end", "filter_sigma", "outages")
 _SIGMA_KIND = {"position": "length", "depth": "length", "zero_velocity": "speed", "velocity_log": "speed"}
 _FILTER = ("imu", "imus", "sigma_scale", "ignores", "initial")
 _TOP = ("scenario", "vehicle", "vertical", "initial", "aiding", "navigation", "aids")
@@ -387,9 +391,11 @@ def _aiding(path: str | os.PathLike[str], tab: dict[str, Any], vertical: Vertica
             check_keys(item, _MEASUREMENT, wm, required=required)
             mk: dict[str, object] = {"kind": kind, "sigma": None}
             for k in _MEASUREMENT:
-                if k in item:
+                if k in item and k != "outages":
                     unit = _SIGMA_KIND[kind] if k in ("sigma", "filter_sigma") else "time"
                     mk[k] = at(parse, item[k], unit, f"{wm}.{k}")
+            if "outages" in item:
+                mk["outages"] = _outages(item["outages"], f"{wm}.outages", duration)
             m = build(Measurement, mk, wm)
             if m.first > duration * (1.0 + 1e-12):
                 k = "start" if m.start is not None else "interval"
@@ -431,4 +437,29 @@ def _aiding(path: str | os.PathLike[str], tab: dict[str, Any], vertical: Vertica
         fm = build(FilterModel, fk, wf)
     else:
         fm = FilterModel()
-    return build(Aiding, {"measurements": tuple(meas), "filter": fm}, wa)
+    ak: dict[str, object] = {"measurements": tuple(meas), "filter": fm}
+    if "gate" in tab:
+        g = at(parse, tab["gate"], "ratio", f"{wa}.gate")
+        if not 0.0 < g < 1.0:
+            raise ModelFileError(f"{wa}.gate: expected a probability strictly between 0 and 1, such as 0.999 "
+                                 f"or \"99.9 %\" (the chi-square quantile of the innovation gate), got {tab['gate']!r}")
+        ak["gate"] = g
+    return build(Aiding, ak, wa)
+
+
+def _outages(value: object, where: str, duration: float) -> tuple[tuple[float, float], ...]:
+    """``outages = [["30 h", "40 h"], ...]``: pairs of times inside the run."""
+    if not isinstance(value, list) or not all(isinstance(o, list) and len(o) == 2 for o in value):
+        raise ModelFileError(f"{where}: expected a list of [start, end] pairs such as [[\"30 h\", \"40 h\"]], "
+                             f"got {value!r:.60}")
+    out = []
+    for j, (a, b) in enumerate(value):
+        ta = at(parse, a, "time", f"{where}[{j}][0]")
+        tb = at(parse, b, "time", f"{where}[{j}][1]")
+        if not 0.0 <= ta < tb:
+            raise ModelFileError(f"{where}[{j}]: an outage must end after it starts, got {a!r} to {b!r}")
+        if tb > duration * (1.0 + 1e-12):
+            raise ModelFileError(f"{where}[{j}]: the outage {a!r} to {b!r} reaches past the end of the run "
+                                 f"({duration:g} s); give one inside the run")
+        out.append((ta, tb))
+    return tuple(out)

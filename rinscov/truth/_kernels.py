@@ -1142,14 +1142,12 @@ def log_advance(g, lgp, lgs, dt):
 
 
 @njit(**_JIT)
-def log_reference(t, mode, kind, vf, nav, lgp, lgs, mst, ms, mint, pc, geo, scratch):
-    """The reference velocity ``(v_ref_E, v_ref_N)`` the navigation makes of
-    the log reading at ``t``: ``C_hat_nb [(1 + scale) (I - [mis x]) (C_bn (v_n
-    - c_n) + omega_eb_b x l) + bias + w - omega_eb_b x l_hat]`` with the
-    navigator's own attitude: the log senses the velocity of its own point
-    (lever arm ``l``), the navigator removes that of its surveyed one
-    (``l_hat``, with the true ``omega_eb_b``)."""
-    Ct, Cm, E = scratch[0], scratch[1], scratch[2]
+def _log_reading(t, kind, vf, lgp, lgs, scratch, noise):
+    """The log reading at ``t`` in the log axes, less the velocity of the
+    surveyed lever arm: ``(1 + scale) (I - [mis x]) (C_bn (v_n - c_n) +
+    omega_eb_b x l) + bias (+ w) - omega_eb_b x l_hat``, the log's white
+    noise ``w`` only when ``noise``; ``scratch[0]`` gets the true ``C_nb``."""
+    Ct = scratch[0]
     true_cnb(t, kind, vf, Ct)
     wE, wN, wU = vf[VF_VEH + 7], vf[VF_VEH + 8], vf[VF_VEH + 9]
     if lgp[LG_WATER] != 0.0:
@@ -1159,6 +1157,7 @@ def log_reference(t, mode, kind, vf, nav, lgp, lgs, mst, ms, mint, pc, geo, scra
     by = Ct[0, 1] * wE + Ct[1, 1] * wN + Ct[2, 1] * wU
     bz = Ct[0, 2] * wE + Ct[1, 2] * wN + Ct[2, 2] * wU
     arm = lgp[LG_ARM_ON] == 1.0
+    ex = ey = ez = 0.0
     if arm:
         kn = kinematics(t, kind, vf)
         ex, ey, ez = kn[9], kn[10], kn[11]
@@ -1166,23 +1165,57 @@ def log_reference(t, mode, kind, vf, nav, lgp, lgs, mst, ms, mint, pc, geo, scra
         bx, by, bz = bx + qx, by + qy, bz + qz
     cx, cy, cz = _cross(lgp[LG_MIS], lgp[LG_MIS + 1], lgp[LG_MIS + 2], bx, by, bz)
     k = 1.0 + lgp[LG_SCALE]
-    lx = k * (bx - cx) + lgp[LG_BIAS] + lgs[2]
-    ly = k * (by - cy) + lgp[LG_BIAS + 1] + lgs[3]
-    lz = k * (bz - cz) + lgp[LG_BIAS + 2] + lgs[4]
+    lx = k * (bx - cx) + lgp[LG_BIAS]
+    ly = k * (by - cy) + lgp[LG_BIAS + 1]
+    lz = k * (bz - cz) + lgp[LG_BIAS + 2]
+    if noise:
+        lx, ly, lz = lx + lgs[2], ly + lgs[3], lz + lgs[4]
     if arm:
         qx, qy, qz = _cross(ex, ey, ez, lgp[LG_ARM_HAT], lgp[LG_ARM_HAT + 1], lgp[LG_ARM_HAT + 2])
         lx, ly, lz = lx - qx, ly - qy, lz - qz
+    return lx, ly, lz
+
+
+@njit(**_JIT)
+def _nav_cnb(t, mode, nav, mst, ms, mint, pc, geo, Cm, E):
+    """The navigator's ``C_hat_nb`` into ``Cm`` (``E`` scratch): its
+    quaternion, times ``C_pb`` from the encoder of IMU 0 in mode 0."""
     quat_to_dcm(nav[0], nav[1], nav[2], nav[3], Cm)
     if mode == 0:
-        # C_hat_nb = C_hat_np C_pb, C_pb from the encoder of IMU 0
         th, _ = theta(0, t, mst, ms, pc)
         mount_cbp(0, th, mst, ms, mint, geo, E)
-        px = E[0, 0] * lx + E[1, 0] * ly + E[2, 0] * lz
-        py = E[0, 1] * lx + E[1, 1] * ly + E[2, 1] * lz
-        pz = E[0, 2] * lx + E[1, 2] * ly + E[2, 2] * lz
-        lx, ly, lz = px, py, pz
+        for i in range(3):
+            a0, a1, a2 = Cm[i, 0], Cm[i, 1], Cm[i, 2]
+            for j in range(3):
+                Cm[i, j] = a0 * E[j, 0] + a1 * E[j, 1] + a2 * E[j, 2]
+
+
+@njit(**_JIT)
+def log_reference(t, mode, kind, vf, nav, lgp, lgs, mst, ms, mint, pc, geo, scratch):
+    """The reference velocity ``(v_ref_E, v_ref_N)`` the navigation makes of
+    the log reading at ``t``: ``C_hat_nb [(1 + scale) (I - [mis x]) (C_bn (v_n
+    - c_n) + omega_eb_b x l) + bias + w - omega_eb_b x l_hat]`` with the
+    navigator's own attitude: the log senses the velocity of its own point
+    (lever arm ``l``), the navigator removes that of its surveyed one
+    (``l_hat``, with the true ``omega_eb_b``)."""
+    lx, ly, lz = _log_reading(t, kind, vf, lgp, lgs, scratch, True)
+    Cm = scratch[1]
+    _nav_cnb(t, mode, nav, mst, ms, mint, pc, geo, Cm, scratch[2])
     return (Cm[0, 0] * lx + Cm[0, 1] * ly + Cm[0, 2] * lz,
             Cm[1, 0] * lx + Cm[1, 1] * ly + Cm[1, 2] * lz)
+
+
+@njit(**_JIT)
+def log_residual(t, mode, kind, vf, nav, lgp, lgs, mst, ms, mint, pc, geo, scratch, out):
+    """The velocity-log measurement residual ``y = v_log_l - C_hat_bn v_hat_n``
+    (3,) into ``out``, m/s in the log axes, without the log's white noise
+    (the filter adds the noise of its averaging interval)."""
+    lx, ly, lz = _log_reading(t, kind, vf, lgp, lgs, scratch, False)
+    Cm = scratch[1]
+    _nav_cnb(t, mode, nav, mst, ms, mint, pc, geo, Cm, scratch[2])
+    out[0] = lx - (Cm[0, 0] * nav[4] + Cm[1, 0] * nav[5] + Cm[2, 0] * nav[6])
+    out[1] = ly - (Cm[0, 1] * nav[4] + Cm[1, 1] * nav[5] + Cm[2, 1] * nav[6])
+    out[2] = lz - (Cm[0, 2] * nav[4] + Cm[1, 2] * nav[5] + Cm[2, 2] * nav[6])
 
 
 # ------------------------------------------------------------ the run loops

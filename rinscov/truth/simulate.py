@@ -63,8 +63,10 @@ class TruthRun:
     beside them.
     """
 
-    def __init__(self, config: TruthConfig, seed_sequence: np.random.SeedSequence | None = None) -> None:
+    def __init__(self, config: TruthConfig, seed_sequence: np.random.SeedSequence | None = None,
+                 log_measured: bool = False) -> None:
         self.config = config
+        self.log_measured = log_measured
         self.fs = float(config.sample_rate)
         self.kind, self.vf = vehicle_arrays(config)
         tls = timelines_of(config)
@@ -106,13 +108,14 @@ class TruthRun:
     def _damping(self, config: TruthConfig) -> None:
         """Arrays of the horizontal damping and the log (see
         :func:`rinscov.truth._kernels.run`); the log's generator is the
-        seed sequence's child after the IMUs' (their streams are unchanged)."""
+        seed sequence's child after the IMUs' (their streams are unchanged).
+        The log runs when a phase damps with it or a filter measures it."""
         nav = config.navigation
         codes = [float(MODE_CODES[m]) for m in nav.modes]
         azi = [1.0 if p.azimuth == "damped" else 0.0 for p in nav.phases]
         self.dmp = np.array([*config.damping_gains, float(len(codes)), *nav.starts, *codes, *azi])
         self.dst = np.zeros(1, dtype=np.int64)
-        log = config.log if "external" in nav.uses else None
+        log = config.log if "external" in nav.uses or self.log_measured else None
         self.lgen = np.random.Generator(np.random.PCG64(self.seed_sequence.spawn(1)[0]))
         self.lgs = np.zeros(5)
         if log is None:
@@ -237,6 +240,34 @@ class TruthRun:
         """The Gauss-Markov bias state of one triad now, less what was
         compensated (3,)."""
         return self.streams.sst[imu, SENSORS.index(sensor), 0].copy()
+
+    def log_residual(self) -> FloatArray:
+        """The velocity-log residual now, ``v_log - C_hat_bn v_hat_n`` (3,), m/s
+        in the log axes, without the log's white noise (see
+        :func:`rinscov.truth._kernels.log_residual`); needs ``log_measured``."""
+        if self.lgp.shape[0] != K.LG_SIZE:
+            raise TruthConfigError("this run has no velocity log to read (no log, or log_measured not set)")
+        out = np.zeros(3)
+        mo = self.mounts
+        K.log_residual(self.time, self.mode, self.kind, self.vf, self.nav, self.lgp, self.lgs, self.mst, self.ms,
+                       mo.mint, mo.pc, mo.geo, np.zeros((4, 3, 3)), out)
+        return out
+
+    def compensate_log(self, scale: float, misalignment: FloatArray, bias: FloatArray,
+                       current: FloatArray | None = None) -> None:
+        """Subtract estimated log errors (scale, misalignment (3,) rad, bias
+        (3,) m/s, and the sea current (2,) m/s, E N) from the log from now on."""
+        if self.lgp.shape[0] != K.LG_SIZE:
+            raise TruthConfigError("this run has no velocity log to compensate")
+        self.lgp[K.LG_SCALE] -= scale
+        self.lgp[K.LG_MIS:K.LG_MIS + 3] -= misalignment
+        self.lgp[K.LG_BIAS:K.LG_BIAS + 3] -= bias
+        if current is not None:
+            self.lgs[0:2] -= current
+
+    def log_current(self) -> FloatArray:
+        """The sea current the log sees now, less what was compensated (2,), m/s."""
+        return self.lgs[0:2].copy()
 
     def rerecord(self) -> None:
         """Record the errors now again into the last output row, if that row
