@@ -30,7 +30,7 @@ import pytest
 from rinscov.closedloop import ClosedLoop, ClosedLoopError, monte_carlo_aided
 from rinscov.io.scenariofiles import load_scenario
 from rinscov.linear.kalman import kalman_scenario
-from rinscov.scenario import Aiding, FilterModel, Measurement
+from rinscov.scenario import Aiding, FilterModel, Measurement, with_duration
 from rinscov.simulation import config_from_scenario
 from rinscov.truth.simulate import TruthRun
 
@@ -178,3 +178,87 @@ def test_refuses_what_it_cannot_run():
     odd = replace(sc, aiding=Aiding((Measurement("position", 10.0, 1234.56),)))
     with pytest.raises(ClosedLoopError, match="inside a sample interval"):
         ClosedLoop(odd, config_from_scenario(odd, sample_rate=1.0, output_interval=600.0))
+
+
+def _marine(name, hours, interval):
+    sc = with_duration(load_scenario(model("scenarios", f"{name}.toml")), hours * HOUR)
+    m = sc.aiding.measurements[0]
+    return replace(sc, aiding=replace(sc.aiding, measurements=(replace(m, interval=interval),)))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name, hours, interval", [("ship_joint_em_log_fixes", 6.0, HOUR),
+                                                   ("submarine_joint_dvl", 0.5, 5.0)],
+                         ids=["em-log-ship-fixes", "dvl-submarine"])
+def test_real_filter_at_sea_is_consistent(name, hours, interval):
+    """The EM-log damped ship with fixes (the filter also estimates the
+    log's scale, alignment, bias and the sea current, and resets them) and
+    the submarine on its DVL every 5 s (360 updates): the real filter's
+    errors against its covariance, as for the paper's scheme."""
+    sc = _marine(name, hours, interval)
+    mc = monte_carlo_aided(sc, _cfg(sc), RUNS, seed=11, workers=2)
+    assert any(s.startswith("log.") for s in mc.states)
+    a = _alpha(mc, 5)
+    for side in ("prior", "post"):
+        assert np.all(mc.nees(side, alpha=a).inside), (side, mc.nees(side).value)
+        assert np.all(mc.horizontal_rms(side, alpha=a).inside), side
+    assert np.all(mc.nis_band(alpha=a).inside)
+    # the log's errors (those the log file gives a sigma) are estimated: the filter's variance of
+    # them only shrinks, and some clearly (the states it resets in the truth's log)
+    logs = [i for i, s in enumerate(mc.states) if s.startswith("log.") and mc.var_prior[0, 0, i] > 0]
+    assert np.all(mc.var_post[0, -1, logs] <= mc.var_prior[0, 0, logs] * (1 + 1e-12))
+    assert any(mc.var_post[0, -1, i] < 0.9 * mc.var_prior[0, 0, i] for i in logs)
+
+
+def test_outages_and_the_gate_from_a_file(tmp_path):
+    text = open(model("scenarios", "paper_joint_fixes.toml")).read().replace('"../', '"' + model("") + '/')
+    text = text.replace('duration = "72 h"', 'duration = "12 h"').replace('interval = "12 h"', 'interval = "1 h"')
+    text = text.replace("[aiding.position]", "[aiding]\ngate = \"99.9 %\"\n\n[aiding.position]")
+    text += 'outages = [["3.5 h", "6 h"], ["8.5 h", "9 h"]]\n'
+    p = tmp_path / "outage.toml"
+    p.write_text(text)
+    sc = load_scenario(p)
+    assert sc.aiding.gate == pytest.approx(0.999)
+    times = sc.aiding.measurements[0].times(sc.duration) / HOUR
+    assert list(times) == [1, 2, 3, 7, 8, 10, 11, 12]      # both ends of an outage are inside it
+    # the analysis and the real filter see the same fixes
+    kr = kalman_scenario(sc, unaided=False)
+    fr = ClosedLoop(sc, _cfg(sc)).run()
+    assert [u.time for u in kr.updates] == list(fr.time) == list(times * HOUR)
+    assert fr.metadata["gate"] == pytest.approx(0.999)
+
+
+def test_simulate_runs_the_filter(tmp_path, capsys):
+    from rinscov.cli.main import main
+    fixes = model("scenarios", "paper_joint_fixes.toml")
+    assert main(["simulate", fixes, "--duration", "24h", "--rate", "5", "--quiet", "--monte-carlo", "8",
+                 "--workers", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "closed-loop Kalman filter (69 psi states) on position every 12 h; 8 Monte Carlo runs" in out
+    assert "NEES: mean over the runs" in out and "95 % band" in out and "gate: none" in out
+    lines = [ln.split() for ln in out.splitlines() if ln.strip().startswith(("12 h", "24 h"))]
+    assert len(lines) == 2
+    # a mismatched filter: the analysis' prediction of the true error beside the filter's own belief
+    p = tmp_path / "consider.toml"
+    p.write_text(open(fixes).read().replace('"../', '"' + model("") + '/') + "\n[aiding.filter]\nsigma_scale = 0.3\n")
+    assert main(["simulate", str(p), "--duration", "24h", "--rate", "5", "--quiet", "--monte-carlo", "4",
+                 "--workers", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "(RMS: the band of the analysis's 1-sigma)" in out and "'rinscov kalman' predicts" not in out
+    rows = [ln.split() for ln in out.splitlines() if ln.strip().startswith(("12 h", "24 h"))]
+    kr = kalman_scenario(load_scenario(p), unaided=False)
+    # tokens: "12", "h", then RMS / filter / analysis before, the same after, NEES before and after, NIS
+    assert float(rows[0][4]) == pytest.approx(kr._update_at(12 * HOUR).prior_horizontal, abs=0.06)
+    assert float(rows[0][3]) < 0.5 * float(rows[0][4])          # the filter believes far less error
+
+
+def test_simulate_refuses_what_the_filter_cannot_run(tmp_path, capsys):
+    from rinscov.cli.main import main
+    text = open(model("scenarios", "ship_joint_internal.toml")).read().replace(
+        '"../aids/', '"' + model("aids") + '/').replace('"../', '"' + model("") + '/')
+    p = tmp_path / "internal_fixes.toml"
+    p.write_text(text + '\n[aiding.position]\nsigma = "10 m"\ninterval = "6 h"\n')
+    assert main(["simulate", str(p), "--rate", "5", "--duration", "6h", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "damping-loop states" in err and "--free-inertial" in err and str(p) in err
+    assert main(["simulate", str(p), "--rate", "5", "--duration", "1h", "--quiet", "--free-inertial"]) == 0
