@@ -15,17 +15,20 @@ def model(*parts):
 def paper_report(tmp_path_factory):
     """(folder, index.html) of the paper report, built once per test session
     (the report tests and the installed-wheel test share it)."""
-    from rinscov.report import paper, ship
+    from rinscov.report import aided, paper, ship
     d = tmp_path_factory.mktemp("paper")
     # the ships' truth runs over 6 h here (the committed report's are 72 h: test_report_paper.py checks
-    # its tables): 6 x 45 s of CPU would otherwise be most of the suite's longest test process
+    # its tables): 6 x 45 s of CPU would otherwise be most of the suite's longest test process; likewise
+    # the real filter's Monte Carlo with fewer runs
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(ship, "TRUTH_HOURS", SUITE_SHIP_TRUTH_HOURS)
+        mp.setattr(aided, "RUNS", SUITE_AIDED_RUNS)
         html = paper.build("paper", out_dir=str(d), use_cache=True, progress=False)
     return str(d), html
 
 
 SUITE_SHIP_TRUTH_HOURS = 6.0
+SUITE_AIDED_RUNS = 20
 
 
 @pytest.fixture(scope="session")
@@ -38,7 +41,7 @@ def short_paper_results():
 
     from rinscov import simulation
     from rinscov.linear import budget
-    from rinscov.report import paper, ship
+    from rinscov.report import aided, paper, ship
     from rinscov.truth import montecarlo
     truth = simulation.truth_of_scenario
 
@@ -53,6 +56,8 @@ def short_paper_results():
         mp.setattr(simulation, "truth_of_scenario", short_truth)
         mp.setattr(ship, "TRUTH_HOURS", 1.0)         # the ships' truth runs: 1 h at 2 Hz, here
         mp.setattr(ship, "TRUTH_RATE_HZ", 2.0)
+        mp.setattr(aided, "RUNS", 3)               # the real filter: 3 runs per interval, rate check at 10 Hz
+        mp.setattr(aided, "RATE_CHECK", 10.0)
         return paper.compute()
 
 

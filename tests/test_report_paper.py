@@ -7,7 +7,7 @@ import re
 
 import pytest
 
-from rinscov.report import paper, ship
+from rinscov.report import aided, paper, ship
 
 from browser import chromium_path
 from conftest import ROOT, SUITE_SHIP_TRUTH_HOURS
@@ -94,6 +94,20 @@ def test_committed_report_holds_the_72h_ship_comparison():
     for r in agr["rows"]:
         assert r[5] <= r[6] and r[7] == "ok", r
     assert {r[0] for r in agr["rows"]} == set(ship.TRUTH_SCENARIOS)
+
+
+def test_committed_report_holds_the_real_filter_table():
+    """reports/paper as committed: the real filter's Monte Carlo (100 runs per
+    fix interval) against the analysis; before and after each last fix the
+    RMS within 10 % of the analysis' 1-sigma (its 95 % band with 100 runs
+    is about +-10 %, the Satterthwaite band of aided.horizontal_rms), and
+    few statistics outside their bands."""
+    tab = json.load(open(os.path.join(ROOT, "reports", "paper", "tables", "aided.json")))
+    assert f"{aided.RUNS} Monte Carlo runs" in tab["title"] and len(tab["rows"]) == len(aided.INTERVALS_H)
+    for r in tab["rows"]:
+        assert abs(r[3] / r[2] - 1) < 0.1 and abs(r[5] / r[4] - 1) < 0.1, r
+        out, total = (int(x) for x in r[10].split(" of "))
+        assert out <= max(2, 0.1 * total), r
 
 
 def test_markdown_holds_every_table(report):

@@ -123,7 +123,7 @@ CACHE_FORMAT, CACHE_VERSION = "rinscov-report-cache", 1
 MANIFEST_FORMAT, MANIFEST_VERSION = "rinscov-report-manifest", 2
 RESULT_KEYS = frozenset(("version", "created", "stage_seconds", "equations", "quadrature", "numeric_checks",
                          "linear", "budgets", "reproduction", "sensitivity", "truth", "linear_at_truth",
-                         "monte_carlo", "beyond", "ship", "settings", "compute_seconds"))
+                         "monte_carlo", "beyond", "ship", "aided", "settings", "compute_seconds"))
 
 
 def _cache_types() -> dict[str, type[Any]]:
@@ -501,10 +501,21 @@ def _compute(stage: Callable[[str], object], runs: "ShipRuns | None") -> dict[st
     timing["truth"] = time.perf_counter() - t0
     res["ship"] = ship.compute(runs)
     timing["ship"] = time.perf_counter() - t0
+    res["aided"] = _aided()
+    timing["aided"] = time.perf_counter() - t0
     stage("truth simulation")
     res["settings"] = {k: _settings_of(sc) for k, sc in scenarios.items()}
     res["compute_seconds"] = time.perf_counter() - t0
     return res
+
+
+def _aided() -> dict[str, Any] | None:
+    """The real filter against the analysis (:mod:`rinscov.report.aided`),
+    when the truth simulator is there."""
+    if not _truth_available():
+        return None
+    from . import aided
+    return aided.compute()
 
 
 def _truth_runs(scenarios: Mapping[str, "Scenario"]) -> dict[str, dict[str, Any]] | None:
@@ -646,6 +657,10 @@ def _figures(res: Mapping[str, Any], directory: str) -> dict[str, Figure]:
     if res.get("ship"):
         from . import ship
         for name, (f, caption) in ship.figures(res["ship"]).items():
+            add(name, f, caption)
+    if res.get("aided"):
+        from . import aided
+        for name, (f, caption) in aided.figures(res["aided"]).items():
             add(name, f, caption)
     return figs
 
@@ -840,6 +855,19 @@ def _tables(res: Mapping[str, Any]) -> dict[str, Table]:
                  "covariance, chi-square bounds of its mean.")
     if res.get("ship"):
         T.update(_ship_tables(res["ship"]))
+    if res.get("aided"):
+        from . import aided
+        A = res["aided"]
+        T["aided"] = Table(
+            "aided", f"The real closed-loop filter on the nonlinear truth against the covariance analysis: the joint "
+            f"scheme with 10 m position fixes, 72 h, {A['runs']} Monte Carlo runs per row",
+            aided.COLUMNS, aided.table_rows(A),
+            note=f"{A['file']} with the interval of each row. Analysis: 'rinscov kalman' (horizontal DRMS). Real "
+                 f"filter: 'rinscov simulate --monte-carlo', every error term drawn from its stated value as "
+                 f"1-sigma, noises on, truth at {A['rate_hz']:g} Hz, root seed {A['seed']}; RMS of the horizontal "
+                 "error over the runs just before and just after the fix. NEES of the navigation states against "
+                 "the filter's own covariance (which is the analysis' for this optimal filter); the last column "
+                 "counts every RMS, NEES and NIS value at every fix outside its 95 % band (about 5 % by chance).")
     rows = []
     for key, s in res["settings"].items():
         rows.append([LABELS[key], s["kind"], f"{s['latitude_deg']:.4g}", f"{s['longitude_deg']:.4g}",
@@ -1060,6 +1088,28 @@ def render(res: Mapping[str, Any], directory: str,
             "Modes of the static error dynamics at the scenario's latitude.", Pre(B["modes"]),
             "Aiding: 72 h error of the joint scheme with periodic position fixes (Kalman covariance analysis).",
             Pre(B["fixes"])]))
+    if "aided" in T:
+        A = res["aided"]
+        rc = A.get("rate_check")
+        rows12 = [r for r in A["rows"] if r["interval_h"] == 12.0]
+        sec2: list[Any] = [
+            "The Kalman analysis above predicts what an error-state filter achieves. Here a real one runs: the "
+            "filter's own covariance recursion, position fixes made from the nonlinear truth with their own "
+            "noise, the estimate fed back into the navigator and the sensor compensation after every fix "
+            "(docs/kalman.md, section 6). The Monte Carlo of its true errors is compared with the analysis.",
+            T["aided"], figs["aided_real_filter"]]
+        if rows12:
+            r = rows12[0]
+            sec2.append(f"With fixes every 12 h the analysis gives {r['sigma_prior'][-1]:.0f} m just before the "
+                        f"72 h fix and the real filter's {A['runs']} runs {r['rms_prior'][-1]:.0f} m; after it "
+                        f"{r['sigma_post'][-1]:.1f} m and {r['rms_post'][-1]:.1f} m. The NEES stays in its band: "
+                        "the filter is consistent, so the analysis' numbers are what the real filter delivers.")
+        if rc:
+            sec2.append(f"Sample rate: the same deterministic closed-loop run at {A['rate_hz']:g} Hz and at "
+                        f"{rc['rate_hz']:g} Hz differ by at most {1000 * rc['position_m']:.1f} mm in position and "
+                        f"{rc['heading_arcsec']:.1e} arcsec in heading over 72 h: at rest on the joint scheme the "
+                        "navigation uses stopped-IMU data only.")
+        sections.append(Section("The real filter against the analysis", sec2))
     sections.append(Section("Settings, versions and seeds", [
         T["settings"],
         f"rinscov {res['version']}, Python {platform.python_version()}, numpy {np.__version__}; computed "

@@ -1,0 +1,173 @@
+"""The paper report's section "the real filter against the analysis".
+
+The fix-interval table of the covariance analysis (``rinscov kalman``)
+next to a Monte Carlo of the real closed-loop filter on the nonlinear truth
+(:mod:`rinscov.closedloop`): the paper's joint scheme of
+``paper_joint_fixes.toml`` with its 10 m position fixes every
+:data:`INTERVALS_H` hours, :data:`RUNS` runs each (every error term drawn
+from its stated value as 1-sigma, the noises on), 72 h.
+
+The truth runs at :data:`RATE_HZ`: at rest on the joint scheme the
+navigation uses stopped-IMU data only, so the sample rate does not change
+the errors; :func:`compute` measures that on one deterministic run against
+100 Hz (:data:`RATE_CHECK`) and the report states the difference.
+"""
+import os
+from collections.abc import Mapping
+from dataclasses import replace
+from typing import TYPE_CHECKING, Any, cast
+
+import numpy as np
+
+from ..earth import ARCSEC
+from ..io import builtin, load
+
+if TYPE_CHECKING:
+    from ..scenario import Scenario
+
+HOUR = 3600.0
+FILE = "paper_joint_fixes"
+INTERVALS_H = (24.0, 12.0, 6.0)
+RUNS = 100
+RATE_HZ = 2.0
+RATE_CHECK = 100.0
+SEED = 2027
+OUTPUT_S = 600.0
+FIGURE_INTERVAL_H = 12.0
+
+
+def _scenario(interval_h: float) -> "Scenario":
+    sc = cast("Scenario", load(os.path.join(str(builtin.models_dir()), "scenarios", FILE + ".toml")))
+    aid = sc.aiding
+    assert aid is not None
+    m = replace(aid.measurements[0], interval=interval_h * HOUR)
+    return replace(sc, aiding=replace(aid, measurements=(m,)))
+
+
+def compute(runs: int | None = None, rate_hz: float | None = None, check_rate: bool = True) -> dict[str, Any]:
+    """The section's numbers (plain data for the report's cache).
+
+    Parameters
+    ----------
+    runs : Monte Carlo runs per interval (default :data:`RUNS`)
+    rate_hz : truth sample rate, Hz (default :data:`RATE_HZ`)
+    check_rate : also run one deterministic closed loop at :data:`RATE_CHECK`
+        and give its largest difference to the same run at ``rate_hz``
+    """
+    from ..closedloop import ClosedLoop, monte_carlo_aided
+    from ..linear.kalman import kalman_scenario
+    from ..simulation import config_from_scenario
+    n = RUNS if runs is None else runs
+    rate = RATE_HZ if rate_hz is None else rate_hz
+    rows: list[dict[str, Any]] = []
+    series: dict[str, Any] = {}
+    for h in INTERVALS_H:
+        sc = _scenario(h)
+        cfg = config_from_scenario(sc, sample_rate=rate, seed=0, output_interval=OUTPUT_S)
+        mc = monte_carlo_aided(sc, cfg, n, seed=SEED)
+        kr = kalman_scenario(sc, times=np.arange(0.0, sc.duration + 1.0, OUTPUT_S), unaided=False)
+        pred = {s: np.array([np.diag(getattr(kr._update_at(t), f"{s}_var")[:2]) for t in mc.time])
+                for s in ("prior", "post")}
+        rms = {s: mc.horizontal_rms(s, predicted=pred[s]) for s in ("prior", "post")}
+        nees = {s: mc.nees(s) for s in ("prior", "post")}
+        nis = mc.nis_band()
+        rows.append({
+            "interval_h": h, "fixes": len(mc.time), "time": mc.time.tolist(),
+            "sigma_prior": np.sqrt(pred["prior"].trace(axis1=1, axis2=2)).tolist(),
+            "sigma_post": np.sqrt(pred["post"].trace(axis1=1, axis2=2)).tolist(),
+            **{f"rms_{s}": rms[s].value.tolist() for s in ("prior", "post")},
+            **{f"rms_{s}_band": [rms[s].lower.tolist(), rms[s].upper.tolist()] for s in ("prior", "post")},
+            **{f"nees_{s}": nees[s].value.tolist() for s in ("prior", "post")},
+            "nees_band": [nees["prior"].lower[0], nees["prior"].upper[0]], "nees_dof": len(mc.nav_index()),
+            "nis": nis.value.tolist(), "nis_band": [float(nis.lower[0]), float(nis.upper[0])],
+            "rejected": int(np.sum(~mc.accepted)), "run_seconds": float(np.mean(mc.run_seconds))})
+        if h == FIGURE_INTERVAL_H:
+            e = mc.runs.errors                                   # (N, n_t, 9)
+            series = {"t": mc.runs.time.tolist(),
+                      "rms": np.sqrt(np.mean(e[:, :, 0] ** 2 + e[:, :, 1] ** 2, axis=0)).tolist(),
+                      "t_sigma": kr.time.tolist(), "sigma": kr.horizontal_sigma.tolist()}
+    out: dict[str, Any] = {"rows": rows, "series": series, "runs": n, "rate_hz": rate, "seed": SEED,
+                           "file": FILE + ".toml"}
+    if check_rate:
+        sc = _scenario(FIGURE_INTERVAL_H)
+        res = {}
+        for r in (rate, RATE_CHECK):
+            cfg = config_from_scenario(sc, sample_rate=r, seed=0, output_interval=OUTPUT_S, noise=False)
+            res[r] = ClosedLoop(sc, cfg).run(seed_sequence=np.random.SeedSequence(SEED)).truth
+        a, b = res[rate], res[RATE_CHECK]
+        out["rate_check"] = {"rate_hz": RATE_CHECK,
+                             "position_m": float(np.max(np.abs(a.position_error - b.position_error))),
+                             "heading_arcsec": float(np.max(np.abs(a.attitude_error[:, 2] - b.attitude_error[:, 2])))
+                             / ARCSEC}
+    return out
+
+
+def table_rows(A: Mapping[str, Any]) -> list[list[object]]:
+    """One row per fix interval: at the last fix (72 h) the analysis'
+    horizontal 1-sigma and the real filter's Monte Carlo RMS before and
+    after it, and over every fix the NEES and NIS against their bands."""
+    out: list[list[object]] = []
+    for r in A["rows"]:
+        lo, hi = r["nees_band"]
+        nees_out = sum(int(not lo <= v <= hi) for s in ("prior", "post") for v in r[f"nees_{s}"])
+        nlo, nhi = r["nis_band"]
+        nis_out = sum(int(not nlo <= v <= nhi) for v in r["nis"])
+        rms_out = sum(int(not b[0][k] <= v <= b[1][k]) for s in ("prior", "post")
+                      for b in (r[f"rms_{s}_band"],) for k, v in enumerate(r[f"rms_{s}"]))
+        out.append([f"every {r['interval_h']:g} h", r["fixes"], r["sigma_prior"][-1], r["rms_prior"][-1],
+                    r["sigma_post"][-1], r["rms_post"][-1],
+                    f"{min(r['nees_prior'] + r['nees_post']):.2f} .. {max(r['nees_prior'] + r['nees_post']):.2f}",
+                    f"{lo:.2f} .. {hi:.2f}", f"{min(r['nis']):.2f} .. {max(r['nis']):.2f}",
+                    f"{nlo:.2f} .. {nhi:.2f}", f"{rms_out + nees_out + nis_out} of {4 * r['fixes'] + r['fixes']}"])
+    return out
+
+
+COLUMNS = ["position fixes", "fixes", "analysis 1-sigma before the last fix (m)",
+           "real filter RMS before (m)", "analysis 1-sigma after (m)", "real filter RMS after (m)",
+           "NEES before and after, range over the fixes", "NEES 95 % band", "NIS range", "NIS 95 % band",
+           "statistics outside their 95 % band"]
+
+
+def figures(A: Mapping[str, Any]) -> dict[str, tuple[Any, str]]:
+    """{name: (matplotlib figure, caption)}: the Monte Carlo RMS of the
+    horizontal error over time against the analysis' 1-sigma (the 12 h
+    case), and NEES per fix with its band for every interval."""
+    import matplotlib.pyplot as plt
+
+    from .figures import COLORS
+    S = A["series"]
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(10.5, 3.6), gridspec_kw={"width_ratios": (1.6, 1.0)})
+    ax.plot(np.asarray(S["t_sigma"]) / HOUR, S["sigma"], color=COLORS[0], lw=1.2,
+            label="analysis: horizontal 1-sigma ('rinscov kalman')")
+    t = np.asarray(S["t"]) / HOUR
+    every = 3                                   # a marker every 30 min
+    ax.plot(t[::every], np.asarray(S["rms"])[::every], "o", ms=2.6, mfc="none", color=COLORS[1],
+            label=f"real filter: RMS over {A['runs']} truth runs")
+    ax.set_xlabel("time (h)")
+    ax.set_ylabel("horizontal position error (m)")
+    ax.set_xticks(np.arange(0, 73, 12))
+    ax.grid(alpha=0.3)
+    ax.set_title(f"fixes every {FIGURE_INTERVAL_H:g} h", fontsize=9)
+    for j, r in enumerate(A["rows"]):
+        tf = np.asarray(r["time"]) / HOUR
+        bx.plot(tf, r["nees_prior"], "o-", ms=3.5, lw=0.8, color=COLORS[j],
+                label=f"every {r['interval_h']:g} h, before")
+        bx.plot(tf, r["nees_post"], "s--", ms=3.0, lw=0.8, mfc="none", color=COLORS[j],
+                label=f"every {r['interval_h']:g} h, after")
+    lo, hi = A["rows"][0]["nees_band"]
+    bx.axhspan(lo, hi, color="0.85", zorder=0, label="95 % band")
+    bx.set_xlabel("fix time (h)")
+    bx.set_ylabel(f"mean NEES ({A['rows'][0]['nees_dof']} states)")
+    bx.set_xticks(np.arange(0, 73, 12))
+    bx.set_ylim(min(lo, min(min(r["nees_prior"] + r["nees_post"]) for r in A["rows"])) - 1.5,
+                max(hi, max(max(r["nees_prior"] + r["nees_post"]) for r in A["rows"])) + 1.0)
+    bx.grid(alpha=0.3)
+    h0, l0 = ax.get_legend_handles_labels()
+    h1, l1 = bx.get_legend_handles_labels()
+    fig.legend(h0 + h1, l0 + l1, loc="lower center", ncol=3, fontsize=7, frameon=False)
+    fig.tight_layout(rect=(0, 0.2, 1, 1))
+    return {"aided_real_filter": (fig, (
+        f"Left: the joint scheme with 10 m position fixes every {FIGURE_INTERVAL_H:g} h: the analysis' horizontal "
+        f"1-sigma (line) and the RMS of the real filter's horizontal error over {A['runs']} nonlinear truth runs "
+        "(circles every 30 min). Right: mean NEES of the navigation states just before (filled) and just after "
+        "(open) each fix, against the filter's own covariance, with the 95 % band."))}
