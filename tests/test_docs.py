@@ -232,7 +232,8 @@ def n_rows(n):
 
 def validated_all_copied(out):
     files = sorted(glob.glob("my_models/scenarios/*.toml"))
-    assert len(files) == 17 and out.count(": ok (Scenario '") == len(files), out
+    built_in = glob.glob(os.path.join(MODELS, "scenarios", "*.toml"))
+    assert len(files) == len(built_in) >= 18 and out.count(": ok (Scenario '") == len(files), out
 
 
 def junit_suites(out):
@@ -586,7 +587,17 @@ def _phases(*pairs):
 
 DVL = '[aids.log]\nfile = "../aids/dvl.toml"\n'
 
+FIX = '[aiding.position]\nsigma = "10 m"\ninterval = "6 h"\n'
+
 ERROR_CASES = {
+    'aiding.gate: expected a probability strictly between 0 and 1, such as 0.999 or "99.9 %" (the chi-square '
+    "quantile of the innovation gate), got 1.5":
+        _scenario('[aiding]\ngate = 1.5\n' + FIX, duration="24 h"),
+    "aiding.position.outages[0]: the outage '30 h' to '40 h' reaches past the end of the run (86400 s); give one "
+    "inside the run":
+        _scenario(FIX + 'outages = [["30 h", "40 h"]]\n', duration="24 h"),
+    "aiding.position.outages[0]: an outage must end after it starts, got '10 h' to '5 h'":
+        _scenario(FIX + 'outages = [["10 h", "5 h"]]\n', duration="24 h"),
     "navigation.phases[2].horizontal: external damping needs a velocity log as its reference; give one in "
     '[aids.log] file = "..."':
         _scenario(_phases(("0 h", "undamped"), ("2 h", "external"))),
