@@ -53,6 +53,7 @@ log's constants and sea current (:meth:`TruthRun.compensate_log`).  A
 filter model with damping-loop (internal damping) or lever-arm states is
 refused with a clear error: their resets are not written yet.
 """
+import math
 import time as _time
 import uuid
 from collections.abc import Callable, Sequence
@@ -67,7 +68,7 @@ from .display import duration_text, text_table
 from .errors import RinscovError
 from .imu import OFF_DIAGONAL
 from .linear.errormodel import ErrorModel
-from .linear.kalman import _Measurements, filter_scenario, joseph, measured_rows, update_schedule
+from .linear.kalman import MeasurementMatrices, filter_scenario, joseph, measured_rows, update_schedule
 from .linear.propagate import UpdateEvent, run
 from .scenario import Aiding, Scenario
 from .truth.config import TruthConfig
@@ -212,7 +213,7 @@ class ClosedLoop:
         self.model = ErrorModel(fsc, formulation)
         _check_model(self.model, aiding)
         self.formulation = formulation
-        self.meas = _Measurements(self.model, aiding)
+        self.meas = MeasurementMatrices(self.model, aiding)
         self.schedule = update_schedule(aiding, scenario.duration)
         fs = config.sample_rate
         for t, _ in self.schedule:
@@ -580,6 +581,15 @@ def aided_summary(mc: AidedMonteCarlo, predicted: dict[str, FloatArray] | None =
               f"1-sigma); outside: NEES {out['prior']} before and {out['post']} after of {len(mc.time)} updates, "
               f"NIS {int(np.sum(~nis.inside))}, RMS {int(np.sum(~rms['prior'].inside))} and "
               f"{int(np.sum(~rms['post'].inside))} (about 5 % of a long run by chance)"]
+    from .cep import cep
+    e = mc.error_prior[:, -1, 6:8]
+    hz = np.hypot(e[:, 0], e[:, 1])
+    P_last = pred["prior"][-1]
+    lines.append(f"  just before the last update ({duration_text(mc.time[-1])}): horizontal CEP50 / CEP95 "
+                 f"{np.quantile(hz, 0.5):.1f} / {np.quantile(hz, 0.95):.1f} m over the runs, "
+                 f"{cep(P_last, 0.5):.1f} / {cep(P_last, 0.95):.1f} m from the "
+                 f"{'analysis' if predicted is not None else 'filter'}'s covariance ellipse "
+                 f"(2DRMS {2 * math.sqrt(np.trace(P_last)):.1f} m)")
     rej = int(np.sum(~mc.accepted))
     lines.append(f"  gate: {rej} of {mc.accepted.size} updates rejected" if rej or mc.gate is not None
                  else "  gate: none (every measurement used)")

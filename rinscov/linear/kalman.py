@@ -380,8 +380,11 @@ class UpdateRecord:
         return float(math.sqrt(self.post_var[0] + self.post_var[1]))
 
 
-class _Measurements:
-    """Stacked measurement matrices of a model at an update time."""
+class MeasurementMatrices:
+    """Stacked measurement matrices of a model at an update time: ``H`` rows
+    of the aiding's measurements and their noise ``R`` (the truth's or, with
+    ``assumed``, the filter's), shared by the analysis and the real filter
+    (:mod:`rinscov.closedloop`)."""
 
     def __init__(self, model: ErrorModel, aiding: Aiding) -> None:
         self.model = model
@@ -416,7 +419,7 @@ def _optimal_events(model: ErrorModel, schedule: Iterable[tuple[float, tuple[int
                     assumed: bool) -> tuple[list[UpdateEvent], dict[float, FloatArray], list[UpdateRecord]]:
     """Update events of an optimal filter on ``model`` (its own P); gains
     and records are collected in the returned dict and list."""
-    meas = _Measurements(model, aiding)
+    meas = MeasurementMatrices(model, aiding)
     gains: dict[float, FloatArray] = {}
     log: list[UpdateRecord] = []
     events = []
@@ -438,7 +441,7 @@ def _consider_events(model: ErrorModel, schedule: Iterable[tuple[float, tuple[in
                      idx: NDArray[np.int_]) -> tuple[list[UpdateEvent], list[UpdateRecord]]:
     """Update events of the true errors under the filter's gains (Joseph form
     with the true measurement noise)."""
-    meas = _Measurements(model, aiding)
+    meas = MeasurementMatrices(model, aiding)
     log: list[UpdateRecord] = []
     events = []
     for t, which in schedule:

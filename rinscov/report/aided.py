@@ -11,6 +11,12 @@ The truth runs at :data:`RATE_HZ`: at rest on the joint scheme the
 navigation uses stopped-IMU data only, so the sample rate does not change
 the errors; :func:`compute` measures that on one deterministic run against
 100 Hz (:data:`RATE_CHECK`) and the report states the difference.
+
+At sea (:data:`MARINE`): the EM-log damped ship with fixes (the filter also
+estimates the log's errors and the sea current) and the DVL-aided
+submarine, :data:`RUNS` runs each over a shorter run (the consistency of
+the filter, not the 72 h error, is the question; a 72 h ship run costs 45 s
+of CPU at 100 Hz), the truth at :data:`MARINE_RATE_HZ`.
 """
 import os
 from collections.abc import Mapping
@@ -34,6 +40,9 @@ RATE_CHECK = 100.0
 SEED = 2027
 OUTPUT_S = 600.0
 FIGURE_INTERVAL_H = 12.0
+MARINE = (("ship_joint_em_log_fixes", 12.0, 3 * HOUR), ("submarine_joint_dvl", 0.5, None))
+"""(scenario file, hours, update interval in s or None for the file's)."""
+MARINE_RATE_HZ = 10.0
 
 
 def _scenario(interval_h: float) -> "Scenario":
@@ -87,7 +96,7 @@ def compute(runs: int | None = None, rate_hz: float | None = None, check_rate: b
                       "rms": np.sqrt(np.mean(e[:, :, 0] ** 2 + e[:, :, 1] ** 2, axis=0)).tolist(),
                       "t_sigma": kr.time.tolist(), "sigma": kr.horizontal_sigma.tolist()}
     out: dict[str, Any] = {"rows": rows, "series": series, "runs": n, "rate_hz": rate, "seed": SEED,
-                           "file": FILE + ".toml"}
+                           "file": FILE + ".toml", "marine": _marine(n), "marine_rate_hz": MARINE_RATE_HZ}
     if check_rate:
         sc = _scenario(FIGURE_INTERVAL_H)
         res = {}
@@ -100,6 +109,66 @@ def compute(runs: int | None = None, rate_hz: float | None = None, check_rate: b
                              "heading_arcsec": float(np.max(np.abs(a.attitude_error[:, 2] - b.attitude_error[:, 2])))
                              / ARCSEC}
     return out
+
+
+def _marine(n: int) -> list[dict[str, Any]]:
+    """The real filter at sea: per :data:`MARINE` scenario, at its last
+    update, the analysis' horizontal 1-sigma and the Monte Carlo RMS before
+    and after it, and the NEES / NIS / RMS counts outside their bands."""
+    from ..closedloop import monte_carlo_aided
+    from ..scenario import with_duration
+    from ..simulation import config_from_scenario
+    out = []
+    for name, hours, interval in MARINE:
+        sc = cast("Scenario", load(os.path.join(str(builtin.models_dir()), "scenarios", name + ".toml")))
+        sc = with_duration(sc, hours * HOUR)
+        aid = sc.aiding
+        assert aid is not None
+        if interval is not None:
+            sc = replace(sc, aiding=replace(aid, measurements=(replace(aid.measurements[0], interval=interval),)))
+            aid = sc.aiding
+            assert aid is not None
+        cfg = config_from_scenario(sc, sample_rate=MARINE_RATE_HZ, seed=0, output_interval=OUTPUT_S)
+        mc = monte_carlo_aided(sc, cfg, n, seed=SEED)
+        own = {s: (mc.P_prior if s == "prior" else mc.P_post)[0][:, 6:8, 6:8] for s in ("prior", "post")}
+        rms = {s: mc.horizontal_rms(s) for s in ("prior", "post")}
+        nees = {s: mc.nees(s) for s in ("prior", "post")}
+        nis = mc.nis_band()
+        outside = {"RMS": int(sum(np.sum(~rms[s].inside) for s in rms)),
+                   "NEES": int(sum(np.sum(~nees[s].inside) for s in nees)), "NIS": int(np.sum(~nis.inside))}
+        m = aid.measurements[0]
+        out.append({"scenario": name, "hours": hours, "measurement": m.kind, "interval_s": m.interval,
+                    "updates": len(mc.time), "log_states": sum(s.startswith("log.") for s in mc.states),
+                    "sigma_prior": float(np.sqrt(np.trace(own["prior"][-1]))),
+                    "sigma_post": float(np.sqrt(np.trace(own["post"][-1]))),
+                    "rms_prior": float(rms["prior"].value[-1]), "rms_post": float(rms["post"].value[-1]),
+                    "nees_mean": float(np.mean(np.concatenate([nees["prior"].value, nees["post"].value]))),
+                    "nees_band": [float(nees["prior"].lower[0]), float(nees["prior"].upper[0])],
+                    "nis_mean": float(np.mean(nis.value)), "dof": int(mc.dof[0]),
+                    "outside": outside, "checks": 5 * len(mc.time)})
+    return out
+
+
+def marine_rows(A: Mapping[str, Any]) -> list[list[object]]:
+    """Rows of the at-sea table."""
+    from ..display import duration_text
+    rows: list[list[object]] = []
+    for r in A.get("marine", []):
+        o = r["outside"]
+        lo, hi = r["nees_band"]
+        rows.append([r["scenario"] + ".toml", f"{r['hours']:g} h", f"{r['measurement']} every "
+                     f"{duration_text(r['interval_s'])}", r["updates"], r["log_states"], r["sigma_prior"],
+                     r["rms_prior"], r["sigma_post"], r["rms_post"], f"{r['nees_mean']:.2f} ({lo:.2f} .. {hi:.2f})",
+                     f"{r['nis_mean']:.2f} ({r['dof']})",
+                     f"{o['RMS'] + o['NEES'] + o['NIS']} of {r['checks']} (RMS {o['RMS']}, NEES {o['NEES']}, "
+                     f"NIS {o['NIS']})"])
+    return rows
+
+
+MARINE_COLUMNS = ["scenario", "run", "measurement", "updates", "log error states",
+                  "filter 1-sigma before the last update (m)", "real filter RMS before (m)",
+                  "filter 1-sigma after (m)", "real filter RMS after (m)", "NEES mean over the updates (95 % band)",
+                  "NIS mean (dof)", "statistics outside their 95 % band"]
 
 
 def table_rows(A: Mapping[str, Any]) -> list[list[object]]:

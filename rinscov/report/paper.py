@@ -868,6 +868,15 @@ def _tables(res: Mapping[str, Any]) -> dict[str, Table]:
                  "error over the runs just before and just after the fix. NEES of the navigation states against "
                  "the filter's own covariance (which is the analysis' for this optimal filter); the last column "
                  "counts every RMS, NEES and NIS value at every fix outside its 95 % band (about 5 % by chance).")
+        if A.get("marine"):
+            T["aided_marine"] = Table(
+                "aided_marine", f"The real filter at sea: {A['runs']} Monte Carlo runs per row against the filter's "
+                "own covariance (the analysis' for these optimal filters)", aided.MARINE_COLUMNS,
+                aided.marine_rows(A),
+                note=f"Truth at {A['marine_rate_hz']:g} Hz, root seed {A['seed']}. The ship's filter also estimates "
+                     "the EM log's scale, alignment, bias and the sea current, the submarine's its DVL's; both are "
+                     "reset in the truth's log after each update. The NEES band is that of one update; over "
+                     "many correlated updates some 5 % fall outside by chance.")
     rows = []
     for key, s in res["settings"].items():
         rows.append([LABELS[key], s["kind"], f"{s['latitude_deg']:.4g}", f"{s['longitude_deg']:.4g}",
@@ -1098,6 +1107,10 @@ def render(res: Mapping[str, Any], directory: str,
             "noise, the estimate fed back into the navigator and the sensor compensation after every fix "
             "(docs/kalman.md, section 6). The Monte Carlo of its true errors is compared with the analysis.",
             T["aided"], figs["aided_real_filter"]]
+        if "aided_marine" in T:
+            sec2 += ["At sea the filter also carries the log's error states and the navigation moves; the same "
+                     "comparison on the EM-log damped ship with position fixes and on the submarine on its DVL "
+                     "every 5 s:", T["aided_marine"]]
         if rows12:
             r = rows12[0]
             sec2.append(f"With fixes every 12 h the analysis gives {r['sigma_prior'][-1]:.0f} m just before the "
