@@ -309,6 +309,40 @@ def test_every_command_refuses_at_load_with_the_same_message(case, tmp_path, cap
     assert len(set(lines.values())) == 1, f"different messages: {lines}"
 
 
+# ============================================================ bad aiding settings, every command
+_F24 = setk("scenario.duration", "24 h")
+AIDING_BAD = [
+    FileCase("fix-sigma-zero", F, edits(_F24, setk("aiding.position.sigma", "0 m")), key="aiding.position.sigma"),
+    FileCase("fix-interval-past-the-run", F, edits(_F24, setk("aiding.position.interval", "30 h")),
+             key="aiding.position.interval"),
+    FileCase("outage-past-the-run", F, edits(_F24, setk("aiding.position.outages", [["20 h", "30 h"]])),
+             key="aiding.position.outages[0]"),
+    FileCase("outage-reversed", F, edits(_F24, setk("aiding.position.outages", [["10 h", "5 h"]])),
+             key="aiding.position.outages[0]"),
+    FileCase("gate-one", F, edits(_F24, setk("aiding.gate", 1.0)), key="aiding.gate"),
+    FileCase("zero-velocity-under-way", F, edits(_F24, setk("vehicle", {"speed": "10 kn"}),
+                                                 setk("aiding.zero_velocity",
+                                                      {"sigma": "0.01 m/s", "interval": "10 s"})),
+             key="aiding.zero_velocity"),
+]
+
+
+@pytest.mark.parametrize("case", AIDING_BAD, ids=_ids(AIDING_BAD))
+def test_every_command_that_reads_the_aiding_refuses_it(case, tmp_path, capsys):
+    """A bad [aiding] setting: validate, kalman, simulate (which runs the real
+    filter), propagate and report all exit 2 with one message naming the file and key."""
+    path = case.build(tmp_path)
+    lines, problems = {}, []
+    for argv in (["validate", path], ["kalman", path, "--quiet"], ["simulate", path, "--quiet", "--rate", "2"],
+                 ["propagate", path, "--quiet"], ["report", path, "--out", str(tmp_path / "r")]):
+        try:
+            lines[argv[0]] = check_refused(run_main(argv, capsys), path=path, key=case.key)
+        except AssertionError as exc:
+            problems.append(f"{argv[0]}: {exc}")
+    assert not problems, " || ".join(problems)
+    assert len(set(lines.values())) == 1, f"different messages: {lines}"
+
+
 # ============================================================ structure
 def _self(ctx):
     return ctx.path
