@@ -58,6 +58,7 @@ def short_paper_results():
         mp.setattr(ship, "TRUTH_RATE_HZ", 2.0)
         mp.setattr(aided, "RUNS", 3)               # the real filter: 3 runs per interval, rate check at 10 Hz
         mp.setattr(aided, "RATE_CHECK", 10.0)
+        mp.setattr(aided, "MARINE", (("ship_joint_em_log_fixes", 1.0, 1800.0), ("submarine_joint_dvl", 0.05, None)))
         return paper.compute()
 
 

@@ -108,6 +108,12 @@ def test_committed_report_holds_the_real_filter_table():
         assert abs(r[3] / r[2] - 1) < 0.1 and abs(r[5] / r[4] - 1) < 0.1, r
         out, total = (int(x) for x in r[10].split(" of "))
         assert out <= max(2, 0.1 * total), r
+    sea = json.load(open(os.path.join(ROOT, "reports", "paper", "tables", "aided_marine.json")))
+    assert [r[0] for r in sea["rows"]] == [m[0] + ".toml" for m in aided.MARINE]
+    for r in sea["rows"]:
+        assert r[4] > 0 and abs(r[6] / r[5] - 1) < 0.1 and abs(r[8] / r[7] - 1) < 0.1, r
+        mean, lo, hi = (float(x) for x in re.findall(r"[\d.]+", r[9]))
+        assert lo <= mean <= hi, r
 
 
 def test_markdown_holds_every_table(report):
