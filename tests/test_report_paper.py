@@ -112,7 +112,7 @@ def test_committed_report_holds_the_real_filter_table():
     assert [r[0] for r in sea["rows"]] == [m[0] + ".toml" for m in aided.MARINE]
     for r in sea["rows"]:
         assert r[4] > 0 and abs(r[6] / r[5] - 1) < 0.1 and abs(r[8] / r[7] - 1) < 0.1, r
-        mean, lo, hi = (float(x) for x in re.findall(r"[\d.]+", r[9]))
+        mean, lo, hi = (float(x) for x in re.findall(r"\d+\.\d+", r[9]))
         assert lo <= mean <= hi, r
 
 
