@@ -33,7 +33,9 @@ again right after it and stays zero until the next.  At an update time
    measurement set whose NIS exceeds the chi-square quantile of its
    dimension is rejected (no update, counted);
 4. ``x_hat = K z`` with ``K = P H^T S^-1`` and the Joseph-form posterior
-   ``P+ = (I - K H) P (I - K H)^T + K R_f K^T``;
+   ``P+ = (I - K H) P (I - K H)^T + K R_f K^T``; a measurement with
+   ``reset`` takes ``K = H^T (H H^T)^-1`` instead (the navigation takes the
+   fix as it is);
 5. reset: the navigation state is corrected by the navigation part of
    ``x_hat`` (:meth:`TruthRun.correct`; psi states are mapped to phi states
    first), the estimated sensor errors are subtracted from the sensor
@@ -68,7 +70,14 @@ from .display import duration_text, text_table
 from .errors import RinscovError
 from .imu import OFF_DIAGONAL
 from .linear.errormodel import ErrorModel
-from .linear.kalman import MeasurementMatrices, filter_scenario, joseph, measured_rows, update_schedule
+from .linear.kalman import (
+    MeasurementMatrices,
+    filter_scenario,
+    joseph,
+    measured_rows,
+    reset_gain,
+    update_schedule,
+)
 from .linear.propagate import UpdateEvent, run
 from .scenario import Aiding, Scenario
 from .truth.config import TruthConfig
@@ -160,10 +169,14 @@ class _Step:
     P_post: FloatArray
 
     @classmethod
-    def make(cls, t: float, H: FloatArray, R: FloatArray, P: FloatArray) -> "_Step":
+    def make(cls, t: float, H: FloatArray, R: FloatArray, P: FloatArray,
+             reset: ErrorModel | None = None) -> "_Step":
+        """The step at ``t`` from the prior ``P``: the optimal gain, or with
+        ``reset`` (the filter's model) the reset gain
+        :func:`rinscov.linear.kalman.reset_gain`."""
         S = H @ P @ H.T + R
         S_inv: FloatArray = np.asarray(np.linalg.inv(0.5 * (S + S.T)), dtype=float)
-        K = P @ H.T @ S_inv
+        K = reset_gain(reset, H, t) if reset is not None else P @ H.T @ S_inv
         return cls(float(t), H, R, P.copy(), S_inv, K, joseph(P, K, H, R))
 
 
@@ -235,13 +248,17 @@ class ClosedLoop:
                 def apply(tu: float, x: FloatArray, P: FloatArray,
                           which: tuple[int, ...] = which) -> tuple[FloatArray, FloatArray]:
                     H, R = self.meas.stacked(tu, which, assumed=True)
-                    st = _Step.make(tu, H, R, P)
+                    st = _Step.make(tu, H, R, P, self._reset(which))
                     steps.append(st)
                     return x, st.P_post
                 events.append(UpdateEvent(t, apply))
             self._propagate(events)
             self._plan = steps
         return self._plan
+
+    def _reset(self, which: tuple[int, ...]) -> ErrorModel | None:
+        """The model, when the measurements ``which`` reset (None: they are filtered)."""
+        return self.model if self.aiding.measurements[which[0]].reset else None
 
     def _propagate(self, events: list[UpdateEvent]) -> None:
         times = np.array(sorted({0.0, self.scenario.duration} | {t for t, _ in self.schedule}))
@@ -306,7 +323,7 @@ class ClosedLoop:
             events = []
             for k, (t, _) in enumerate(self.schedule):
                 def apply(tu: float, x: FloatArray, P: FloatArray, k: int = k) -> tuple[FloatArray, FloatArray]:
-                    st = _Step.make(tu, plan[k].H, plan[k].R, P)
+                    st = _Step.make(tu, plan[k].H, plan[k].R, P, self._reset(self.schedule[k][1]))
                     return x, (st.P_post if update(k, st) else P)
                 events.append(UpdateEvent(t, apply))
             self._propagate(events)
@@ -473,6 +490,14 @@ class AidedMonteCarlo:
     def n_runs(self) -> int:
         return int(self.nis.shape[0])
 
+    def largest_horizontal(self) -> FloatArray:
+        """Each run's largest horizontal position error over the mission, m,
+        (N,): at the output times and just before each update."""
+        E = self.runs.errors                                     # (N, n_t, 9) at the output times
+        out = np.max(np.hypot(E[:, :, 0], E[:, :, 1]), axis=1)
+        before = np.max(np.hypot(self.error_prior[:, :, 6], self.error_prior[:, :, 7]), axis=1)
+        return np.maximum(out, before)
+
     def nav_index(self) -> np.ndarray:
         """The navigation states with a variance (a fixed vertical channel
         holds dv_U and dr_U at zero, so they are left out), indices in 0..8."""
@@ -590,6 +615,9 @@ def aided_summary(mc: AidedMonteCarlo, predicted: dict[str, FloatArray] | None =
                  f"{cep(P_last, 0.5):.1f} / {cep(P_last, 0.95):.1f} m from the "
                  f"{'analysis' if predicted is not None else 'filter'}'s covariance ellipse "
                  f"(2DRMS {2 * math.sqrt(np.trace(P_last)):.1f} m)")
+    peak = mc.largest_horizontal()
+    lines.append(f"  largest horizontal error over the run (output times and just before each update): median "
+                 f"{np.median(peak):.1f} m, 95th percentile {np.quantile(peak, 0.95):.1f} m over the runs")
     rej = int(np.sum(~mc.accepted))
     lines.append(f"  gate: {rej} of {mc.accepted.size} updates rejected" if rej or mc.gate is not None
                  else "  gate: none (every measurement used)")

@@ -444,6 +444,11 @@ class Measurement:
     outages : tuple of (start, end), s: no update at a time inside any of
         these closed intervals (a GNSS outage, a stretch out of sight of
         charted marks)
+    reset : bool, the navigation takes the measured quantity as it is (the
+        computed position is set to the fix, the velocity to zero, the
+        height to the depth gauge's) instead of filtering it: the gain is
+        the one that removes the measured error, ``K = H^T (H H^T)^-1``, in
+        the analysis and in the real filter alike (not for a velocity log)
     """
     kind: str
     sigma: float | None
@@ -452,6 +457,7 @@ class Measurement:
     end: float | None = None
     filter_sigma: float | None = None
     outages: tuple[tuple[float, float], ...] = ()
+    reset: bool = False
 
     def __post_init__(self) -> None:
         if self.kind not in AIDING_KINDS:
@@ -488,6 +494,11 @@ class Measurement:
                                     f"starts, got {a:g} s to {b:g} s", key="outages")
             outs.append((a, b))
         object.__setattr__(self, "outages", tuple(outs))
+        if not isinstance(self.reset, bool):
+            raise ScenarioError(f"aiding {self.kind}: reset must be true or false, got {self.reset!r}", key="reset")
+        if self.reset and self.kind == "velocity_log":
+            raise ScenarioError("aiding velocity_log: a log reading cannot reset the navigation (it observes "
+                                "velocity and attitude together); filter it (reset = false)", key="reset")
 
     @property
     def first(self) -> float:

@@ -262,3 +262,67 @@ def test_simulate_refuses_what_the_filter_cannot_run(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "damping-loop states" in err and "--free-inertial" in err and str(p) in err
     assert main(["simulate", str(p), "--rate", "5", "--duration", "1h", "--quiet", "--free-inertial"]) == 0
+
+
+def test_reset_on_fix_in_the_analysis_and_the_real_filter():
+    """reset = true: the position is set to the fix.  In the analysis the
+    post-fix position variance is the fix's, sigma^2 per axis, exactly, and
+    every other output keeps its prior variance (K = H^T (H H^T)^-1 touches
+    only the measured states); the real filter's Monte Carlo agrees with it,
+    and errs more before the next fix than the Kalman filter, which also
+    corrects heading and velocity."""
+    sc = _paper()
+    sc = replace(sc, aiding=replace(sc.aiding, measurements=(replace(sc.aiding.measurements[0], reset=True),)))
+    kr = kalman_scenario(sc, unaided=False)
+    for u in kr.updates:
+        assert u.post_var[:2] == pytest.approx([100.0, 100.0], rel=1e-9)
+        assert u.post_var[3:] == pytest.approx(u.prior_var[3:], rel=1e-12)
+    # the psi-form reset gain (psi moves by -M dr_hat) against the phi form, where it is H^+ alone
+    phi = kalman_scenario(sc, unaided=False, formulation="phi")
+    for a, b in zip(kr.updates, phi.updates):
+        assert a.prior_var == pytest.approx(b.prior_var, rel=1e-8) and a.post_var == pytest.approx(b.post_var, rel=1e-8)
+    mc = monte_carlo_aided(sc, _cfg(sc), RUNS, seed=13, workers=1)
+    a = _alpha(mc, 3)
+    for side in ("prior", "post"):
+        pred = np.array([np.diag(getattr(kr._update_at(t), f"{side}_var")[:2]) for t in mc.time])
+        assert np.all(mc.horizontal_rms(side, predicted=pred, alpha=a).inside), side
+    assert np.all(mc.nees("prior", alpha=a).inside)
+    optimal = kalman_scenario(_paper(), unaided=False)
+    assert kr._update_at(6 * HOUR).prior_horizontal > 1.2 * optimal._update_at(6 * HOUR).prior_horizontal
+
+
+def test_a_reset_and_a_filtered_measurement_at_the_same_time_are_refused():
+    from rinscov.linear.kalman import KalmanError
+    sc = _paper()
+    fix = sc.aiding.measurements[0]
+    both = replace(sc, aiding=replace(sc.aiding, measurements=(fix, replace(fix, reset=True, interval=2 * HOUR))))
+    with pytest.raises(KalmanError, match="reset and a filtered measurement fall at the same time, 7200 s"):
+        kalman_scenario(both)
+    with pytest.raises(Exception, match="cannot reset"):
+        Measurement("velocity_log", 0.01, 5.0, reset=True)
+
+
+def test_time_to_reach_a_level_after_a_fix():
+    """The first crossing after the last fix of the analysis' horizontal
+    1-sigma curve, interpolated: the curve there equals the level, and is
+    below it everywhere from the fix to that time."""
+    kr = kalman_scenario(_paper(hours=6.0), unaided=False)
+    t0 = kr.updates[-2].time                                 # the 5 h fix: one hour to the next
+    h = kr.horizontal_sigma
+    for level in (50.0, 100.0, 150.0):
+        dt = kr.time_to_reach(level, after=t0)
+        assert dt is not None and 0 < dt < HOUR
+        assert np.interp(t0 + dt, kr.time, h) == pytest.approx(level, rel=1e-9)
+        inside = (kr.time > t0 + 1e-6) & (kr.time < t0 + dt - 1e-6)
+        assert np.all(h[inside] < level)
+    assert kr.time_to_reach(1e6, after=t0) is None           # not before the next fix
+    assert kr.time_to_reach(1.0, after=t0) is None           # already above just after the fix
+
+
+def test_largest_error_over_the_mission(optimal_mc):
+    _, mc = optimal_mc
+    peak = mc.largest_horizontal()
+    E = mc.runs.errors
+    assert peak.shape == (RUNS,)
+    assert np.all(peak >= np.max(np.hypot(E[:, :, 0], E[:, :, 1]), axis=1))
+    assert np.all(peak >= np.hypot(mc.error_prior[:, :, 6], mc.error_prior[:, :, 7]).max(axis=1))

@@ -362,11 +362,23 @@ def cmd_kalman(args: argparse.Namespace) -> int:
     if sc.aiding is None:
         from ..scenario import ScenarioError
         raise ScenarioError("no [aiding] table; add one or use --fix-table", file=args.scenario)
+    levels = [parse(x.strip(), "length", "--reach") for x in args.reach.split(",")] if args.reach else []
+    if any(not lv > 0 for lv in levels):
+        raise RinscovError(f"the levels must be positive lengths, got {args.reach!r}", key="--reach")
     res = kalman.kalman_scenario(sc, progress=_progress("kalman", args.quiet))
     if args.csv:
         from ..atomic import write_atomic
         write_atomic(args.csv, res.to_csv())
     print(res.to_markdown(times) if args.markdown else res.to_text(times))
+    if levels:
+        from ..display import duration_text
+        t_last = res.updates[-1].time if res.updates else 0.0
+        parts = []
+        for lv in levels:
+            dt = res.time_to_reach(lv)
+            parts.append(f"{lv:g} m " + ("not reached" if dt is None else f"after {duration_text(dt)}"))
+        print(f"after the last update ({duration_text(t_last)}), the horizontal 1-sigma reaches "
+              + "; ".join(parts) + f" (the run ends {duration_text(res.time[-1] - t_last)} after it)")
     return EXIT_OK
 
 
@@ -805,6 +817,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--intervals", help="fix intervals for --fix-table, e.g. none,24h,12h,4h")
     s.add_argument("--markdown", action="store_true", help="Markdown instead of text")
     s.add_argument("--csv", metavar="FILE", help="also write the time series as CSV")
+    s.add_argument("--reach", metavar="LEVELS",
+                   help="also say when the horizontal 1-sigma reaches these levels after the last update, "
+                        "e.g. '100 m,1 km'")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.add_argument("--allow-large", action="store_true", help="run even when the work estimate exceeds the limits")
     s.set_defaults(func=cmd_kalman)

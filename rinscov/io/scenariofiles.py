@@ -49,6 +49,7 @@ Layout (every quantity a string with its unit; unknown keys are errors)::
     end = "72 h"           # no fix after (default: the duration)
     filter_sigma = "10 m"  # what the filter assumes (default: sigma)
     outages = [["30 h", "40 h"]]   # no fix inside these intervals (GNSS outage)
+    reset = false          # true: the position is set to the fix instead of filtered
 
     [aiding.zero_velocity] # velocity = 0 at mooring (same keys; sigma a speed)
     sigma = "0.01 m/s"
@@ -146,7 +147,7 @@ for _ax in ("yaw", "pitch", "roll"):
 _VERTICAL = ("mode", "time_constant", "damping", "order")
 _INITIAL = {"attitude": "angle", "velocity": "speed", "position": "length"}
 _AIDING = AIDING_KINDS + ("filter", "gate")
-_MEASUREMENT = ("sigma", "interval", "start", "end", "filter_sigma", "outages")
+_MEASUREMENT = ("sigma", "interval", "start", "end", "filter_sigma", "outages", "reset")
 _SIGMA_KIND = {"position": "length", "depth": "length", "zero_velocity": "speed", "velocity_log": "speed"}
 _FILTER = ("imu", "imus", "sigma_scale", "ignores", "initial")
 _TOP = ("scenario", "vehicle", "vertical", "initial", "aiding", "navigation", "aids")
@@ -391,11 +392,15 @@ def _aiding(path: str | os.PathLike[str], tab: dict[str, Any], vertical: Vertica
             check_keys(item, _MEASUREMENT, wm, required=required)
             mk: dict[str, object] = {"kind": kind, "sigma": None}
             for k in _MEASUREMENT:
-                if k in item and k != "outages":
+                if k in item and k not in ("outages", "reset"):
                     unit = _SIGMA_KIND[kind] if k in ("sigma", "filter_sigma") else "time"
                     mk[k] = at(parse, item[k], unit, f"{wm}.{k}")
             if "outages" in item:
                 mk["outages"] = _outages(item["outages"], f"{wm}.outages", duration)
+            if "reset" in item:
+                if not isinstance(item["reset"], bool):
+                    raise ModelFileError(f"{wm}.reset: expected true or false, got {item['reset']!r:.40}")
+                mk["reset"] = item["reset"]
             m = build(Measurement, mk, wm)
             if m.first > duration * (1.0 + 1e-12):
                 k = "start" if m.start is not None else "interval"

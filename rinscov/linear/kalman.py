@@ -62,6 +62,7 @@ from .. import earth
 from ..atomic import write_atomic
 from ..checks import FloatArray
 from ..errors import RinscovError
+from ..frames import skew
 from ..imu import ImuErrors, SensorErrors
 from ..scenario import Aiding, FilterModel, Measurement, Scenario
 from .errormodel import OUTPUTS, ErrorModel
@@ -349,7 +350,9 @@ def measurement_sigmas(m: Measurement, model: ErrorModel, assumed: bool = False)
 def update_schedule(aiding: Aiding, duration: float) -> list[tuple[float, tuple[int, ...]]]:
     """``[(t, (i, ...)), ...]``: the update times in ``(0, duration]`` (s,
     sorted) and the indices of the measurements of ``aiding`` due at each;
-    times closer than :data:`TIME_TOL` are merged into one update."""
+    times closer than :data:`TIME_TOL` are merged into one update.  A reset
+    (``Measurement.reset``) and a filtered measurement at the same time are
+    refused: which acts first would change the result."""
     items = sorted((float(t), i) for i, m in enumerate(aiding.measurements) for t in m.times(duration))
     out: list[tuple[float, list[int]]] = []
     for t, i in items:
@@ -357,7 +360,34 @@ def update_schedule(aiding: Aiding, duration: float) -> list[tuple[float, tuple[
             out[-1][1].append(i)
         else:
             out.append((t, [i]))
-    return [(t, tuple(sorted(set(ix)))) for t, ix in out]
+    sched = [(t, tuple(sorted(set(ix)))) for t, ix in out]
+    for t, ix in sched:
+        if len({aiding.measurements[i].reset for i in ix}) > 1:
+            kinds = ", ".join(aiding.measurements[i].kind for i in ix)
+            raise KalmanError(f"a reset and a filtered measurement fall at the same time, {t:g} s ({kinds}); "
+                              "give them different start times or intervals")
+    return sched
+
+
+def reset_gain(model: ErrorModel, H: FloatArray, t: float) -> FloatArray:
+    """The gain of a reset (N, m): the navigation takes the measured quantity
+    as it is and touches nothing else of its state.
+
+    In the phi form that is ``K = H^T (H H^T)^-1``: it removes the measured
+    combination ``H x`` and leaves the measurement noise in its place (``H
+    x+ = -v``), whatever the covariance.  In the psi form a position reset
+    also moves the computed local frame, so that psi, the attitude error
+    against that frame, changes by ``-M dr_hat`` and dv by ``-[v x] M dr_hat``
+    (``phi = psi + M dr`` and the stored attitude and velocity stay as they
+    are; :meth:`ErrorModel.psi_to_phi`)."""
+    K = cast(FloatArray, np.linalg.solve(H @ H.T, H).T)
+    if model.formulation == "psi":
+        M = model.dtheta_matrix(t)
+        K[0:3] -= M @ K[6:9]
+        K[3:6] -= skew(model.trajectory.v_n) @ M @ K[6:9]
+        if model.vertical.mode == "fixed":
+            K[[5, 8]] = 0.0
+    return K
 
 
 @dataclass
@@ -428,7 +458,11 @@ def _optimal_events(model: ErrorModel, schedule: Iterable[tuple[float, tuple[int
         def apply(tu: float, x: FloatArray, P: FloatArray,
                   which: tuple[int, ...] = which) -> tuple[FloatArray, FloatArray]:
             H, R = meas.stacked(tu, which, assumed)
-            x_post, P_post, K = optimal_update(P, H, R, x, kf)
+            if aiding.measurements[which[0]].reset:
+                K = reset_gain(model, H, tu)
+                x_post, P_post = x - K @ (H @ x), joseph(P, K, H, R)
+            else:
+                x_post, P_post, K = optimal_update(P, H, R, x, kf)
             gains[float(tu)] = K
             log.append(meas.record(tu, which, P, P_post))
             return x_post, P_post
@@ -565,6 +599,30 @@ class KalmanResult:
         """Horizontal 1-sigma (DRMS) at time t, m."""
         v = self.variance_at(t, which, side)
         return float(math.sqrt(max(v[0] + v[1], 0.0)))
+
+    def time_to_reach(self, level: float, after: float | None = None, which: str = "true") -> float | None:
+        """Time after an update (default the last one) at which the horizontal
+        1-sigma (DRMS) first reaches ``level`` (m), s after that update,
+        interpolated linearly between output times; None when it stays below
+        until the next update or the end of the run (or is above it already)."""
+        if not level > 0:
+            raise KalmanError(f"the level must be a positive length, got {level!r} m")
+        ups = [u.time for u in (self.updates if which == "true" else self.filter_updates or ())]
+        t0 = (ups[-1] if ups else 0.0) if after is None else float(after)
+        nxt = min((u for u in ups if u > t0 + TIME_TOL), default=math.inf)
+        src = {"true": self.var, "filter": self.var_filter}[which]
+        if src is None:
+            raise KalmanError(f"this result has no {which!r} variances")
+        h = cast(FloatArray, self._hz(src))
+        sel = np.flatnonzero((self.time >= t0 - TIME_TOL) & (self.time < nxt - TIME_TOL))
+        if len(sel) == 0 or h[sel[0]] >= level:
+            return None
+        above = np.flatnonzero(h[sel] >= level)
+        if not len(above):
+            return None
+        j = sel[above[0]]
+        ta, tb, ha, hb = self.time[j - 1], self.time[j], h[j - 1], h[j]
+        return float(ta + (tb - ta) * (level - ha) / (hb - ha) - t0)
 
     def peak_horizontal(self, t: float, which: str = "true") -> float:
         """Largest horizontal 1-sigma over ``[0, t]`` (output times and the
