@@ -98,20 +98,18 @@ def test_committed_report_holds_the_72h_ship_comparison():
 
 def test_committed_report_holds_the_real_filter_table():
     """reports/paper as committed: the real filter's Monte Carlo (100 runs per
-    fix interval) against the analysis; before and after each last fix the
-    RMS within 10 % of the analysis' 1-sigma (its 95 % band with 100 runs
-    is about +-10 %, the Satterthwaite band of aided.horizontal_rms), and
-    few statistics outside their bands."""
+    row) against the analysis, every fix interval, the mismatched filter and
+    the two at sea; each row passes its family-wise 95 % test (every RMS,
+    NEES and NIS band at 0.05 / (5 K), aided.familywise)."""
     tab = json.load(open(os.path.join(ROOT, "reports", "paper", "tables", "aided.json")))
-    assert f"{aided.RUNS} Monte Carlo runs" in tab["title"] and len(tab["rows"]) == len(aided.INTERVALS_H)
+    assert f"{aided.RUNS} Monte Carlo runs" in tab["title"] and len(tab["rows"]) == len(aided.INTERVALS_H) + 1
+    assert "ignores asym" in tab["rows"][-1][0]
     for r in tab["rows"]:
-        assert abs(r[3] / r[2] - 1) < 0.1 and abs(r[5] / r[4] - 1) < 0.1, r
-        out, total = (int(x) for x in r[10].split(" of "))
-        assert out <= max(2, 0.1 * total), r
+        assert r[-1] == "yes", r
     sea = json.load(open(os.path.join(ROOT, "reports", "paper", "tables", "aided_marine.json")))
     assert [r[0] for r in sea["rows"]] == [m[0] + ".toml" for m in aided.MARINE]
     for r in sea["rows"]:
-        assert r[4] > 0 and abs(r[6] / r[5] - 1) < 0.1 and abs(r[8] / r[7] - 1) < 0.1, r
+        assert r[4] > 0 and r[-1] == "yes", r
         mean, lo, hi = (float(x) for x in re.findall(r"\d+\.\d+", r[9]))
         assert lo <= mean <= hi, r
 

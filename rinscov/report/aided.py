@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
+from ..checks import FloatArray
 from ..earth import ARCSEC
 from ..io import builtin, load
 
@@ -34,6 +35,9 @@ if TYPE_CHECKING:
 HOUR = 3600.0
 FILE = "paper_joint_fixes"
 INTERVALS_H = (24.0, 12.0, 6.0)
+CONSIDER_IGNORES = ("asym",)
+"""The mismatched filter of the last row (fixes every 12 h): it leaves out
+the asymmetric scale factors, which the truth has."""
 RUNS = 100
 RATE_HZ = 2.0
 RATE_CHECK = 100.0
@@ -45,12 +49,26 @@ MARINE = (("ship_joint_em_log_fixes", 12.0, 3 * HOUR), ("submarine_joint_dvl", 0
 MARINE_RATE_HZ = 10.0
 
 
-def _scenario(interval_h: float) -> "Scenario":
+def familywise(mc: Any, predicted: Mapping[str, FloatArray] | None = None) -> bool:
+    """Whether every RMS (before and after), NEES (before and after) and NIS
+    value of ``mc`` lies inside its band at the family-wise 95 % level: each
+    band at ``alpha = 0.05 / (5 K)`` for K updates (Bonferroni), the test a
+    consistent filter fails with probability at most 5 % however the
+    statistics are correlated."""
+    a = 0.05 / (5 * len(mc.time))
+    pred = predicted or {}
+    ok = all(np.all(mc.horizontal_rms(s, predicted=pred.get(s), alpha=a).inside) and np.all(mc.nees(s, alpha=a).inside)
+             for s in ("prior", "post"))
+    return bool(ok and np.all(mc.nis_band(alpha=a).inside))
+
+
+def _scenario(interval_h: float, ignores: tuple[str, ...] = ()) -> "Scenario":
+    from ..scenario import FilterModel
     sc = cast("Scenario", load(os.path.join(str(builtin.models_dir()), "scenarios", FILE + ".toml")))
     aid = sc.aiding
     assert aid is not None
     m = replace(aid.measurements[0], interval=interval_h * HOUR)
-    return replace(sc, aiding=replace(aid, measurements=(m,)))
+    return replace(sc, aiding=replace(aid, measurements=(m,), filter=FilterModel(ignores=ignores)))
 
 
 def compute(runs: int | None = None, rate_hz: float | None = None, check_rate: bool = True) -> dict[str, Any]:
@@ -70,10 +88,11 @@ def compute(runs: int | None = None, rate_hz: float | None = None, check_rate: b
     rate = RATE_HZ if rate_hz is None else rate_hz
     rows: list[dict[str, Any]] = []
     series: dict[str, Any] = {}
-    for h in INTERVALS_H:
-        sc = _scenario(h)
+    cases = [(h, ()) for h in INTERVALS_H] + [(FIGURE_INTERVAL_H, CONSIDER_IGNORES)]
+    for j, (h, ignores) in enumerate(cases):
+        sc = _scenario(h, ignores)
         cfg = config_from_scenario(sc, sample_rate=rate, seed=0, output_interval=OUTPUT_S)
-        mc = monte_carlo_aided(sc, cfg, n, seed=SEED)
+        mc = monte_carlo_aided(sc, cfg, n, seed=SEED + j)      # independent runs per row
         kr = kalman_scenario(sc, times=np.arange(0.0, sc.duration + 1.0, OUTPUT_S), unaided=False)
         pred = {s: np.array([np.diag(getattr(kr._update_at(t), f"{s}_var")[:2]) for t in mc.time])
                 for s in ("prior", "post")}
@@ -81,7 +100,7 @@ def compute(runs: int | None = None, rate_hz: float | None = None, check_rate: b
         nees = {s: mc.nees(s) for s in ("prior", "post")}
         nis = mc.nis_band()
         rows.append({
-            "interval_h": h, "fixes": len(mc.time), "time": mc.time.tolist(),
+            "interval_h": h, "ignores": list(ignores), "fixes": len(mc.time), "time": mc.time.tolist(),
             "sigma_prior": np.sqrt(pred["prior"].trace(axis1=1, axis2=2)).tolist(),
             "sigma_post": np.sqrt(pred["post"].trace(axis1=1, axis2=2)).tolist(),
             **{f"rms_{s}": rms[s].value.tolist() for s in ("prior", "post")},
@@ -89,8 +108,9 @@ def compute(runs: int | None = None, rate_hz: float | None = None, check_rate: b
             **{f"nees_{s}": nees[s].value.tolist() for s in ("prior", "post")},
             "nees_band": [nees["prior"].lower[0], nees["prior"].upper[0]], "nees_dof": len(mc.nav_index()),
             "nis": nis.value.tolist(), "nis_band": [float(nis.lower[0]), float(nis.upper[0])],
-            "rejected": int(np.sum(~mc.accepted)), "run_seconds": float(np.mean(mc.run_seconds))})
-        if h == FIGURE_INTERVAL_H:
+            "rejected": int(np.sum(~mc.accepted)), "run_seconds": float(np.mean(mc.run_seconds)),
+            "familywise": familywise(mc, pred)})
+        if h == FIGURE_INTERVAL_H and not ignores:
             e = mc.runs.errors                                   # (N, n_t, 9)
             series = {"t": mc.runs.time.tolist(),
                       "rms": np.sqrt(np.mean(e[:, :, 0] ** 2 + e[:, :, 1] ** 2, axis=0)).tolist(),
@@ -119,7 +139,7 @@ def _marine(n: int) -> list[dict[str, Any]]:
     from ..scenario import with_duration
     from ..simulation import config_from_scenario
     out = []
-    for name, hours, interval in MARINE:
+    for i, (name, hours, interval) in enumerate(MARINE):
         sc = cast("Scenario", load(os.path.join(str(builtin.models_dir()), "scenarios", name + ".toml")))
         sc = with_duration(sc, hours * HOUR)
         aid = sc.aiding
@@ -129,7 +149,7 @@ def _marine(n: int) -> list[dict[str, Any]]:
             aid = sc.aiding
             assert aid is not None
         cfg = config_from_scenario(sc, sample_rate=MARINE_RATE_HZ, seed=0, output_interval=OUTPUT_S)
-        mc = monte_carlo_aided(sc, cfg, n, seed=SEED)
+        mc = monte_carlo_aided(sc, cfg, n, seed=SEED + 10 + i)
         own = {s: (mc.P_prior if s == "prior" else mc.P_post)[0][:, 6:8, 6:8] for s in ("prior", "post")}
         rms = {s: mc.horizontal_rms(s) for s in ("prior", "post")}
         nees = {s: mc.nees(s) for s in ("prior", "post")}
@@ -145,7 +165,7 @@ def _marine(n: int) -> list[dict[str, Any]]:
                     "nees_mean": float(np.mean(np.concatenate([nees["prior"].value, nees["post"].value]))),
                     "nees_band": [float(nees["prior"].lower[0]), float(nees["prior"].upper[0])],
                     "nis_mean": float(np.mean(nis.value)), "dof": int(mc.dof[0]),
-                    "outside": outside, "checks": 5 * len(mc.time)})
+                    "outside": outside, "checks": 5 * len(mc.time), "familywise": familywise(mc)})
     return out
 
 
@@ -161,14 +181,15 @@ def marine_rows(A: Mapping[str, Any]) -> list[list[object]]:
                      r["rms_prior"], r["sigma_post"], r["rms_post"], f"{r['nees_mean']:.2f} ({lo:.2f} .. {hi:.2f})",
                      f"{r['nis_mean']:.2f} ({r['dof']})",
                      f"{o['RMS'] + o['NEES'] + o['NIS']} of {r['checks']} (RMS {o['RMS']}, NEES {o['NEES']}, "
-                     f"NIS {o['NIS']})"])
+                     f"NIS {o['NIS']})", "yes" if r["familywise"] else "no"])
     return rows
 
 
 MARINE_COLUMNS = ["scenario", "run", "measurement", "updates", "log error states",
                   "filter 1-sigma before the last update (m)", "real filter RMS before (m)",
                   "filter 1-sigma after (m)", "real filter RMS after (m)", "NEES mean over the updates (95 % band)",
-                  "NIS mean (dof)", "statistics outside their 95 % band"]
+                  "NIS mean (dof)", "statistics outside their 95 % band",
+                  "all inside at the family-wise 95 % level"]
 
 
 def table_rows(A: Mapping[str, Any]) -> list[list[object]]:
@@ -183,18 +204,21 @@ def table_rows(A: Mapping[str, Any]) -> list[list[object]]:
         nis_out = sum(int(not nlo <= v <= nhi) for v in r["nis"])
         rms_out = sum(int(not b[0][k] <= v <= b[1][k]) for s in ("prior", "post")
                       for b in (r[f"rms_{s}_band"],) for k, v in enumerate(r[f"rms_{s}"]))
-        out.append([f"every {r['interval_h']:g} h", r["fixes"], r["sigma_prior"][-1], r["rms_prior"][-1],
+        label = f"every {r['interval_h']:g} h" + (
+            f", the filter ignores {', '.join(r['ignores'])}" if r.get("ignores") else "")
+        out.append([label, r["fixes"], r["sigma_prior"][-1], r["rms_prior"][-1],
                     r["sigma_post"][-1], r["rms_post"][-1],
                     f"{min(r['nees_prior'] + r['nees_post']):.2f} .. {max(r['nees_prior'] + r['nees_post']):.2f}",
                     f"{lo:.2f} .. {hi:.2f}", f"{min(r['nis']):.2f} .. {max(r['nis']):.2f}",
-                    f"{nlo:.2f} .. {nhi:.2f}", f"{rms_out + nees_out + nis_out} of {4 * r['fixes'] + r['fixes']}"])
+                    f"{nlo:.2f} .. {nhi:.2f}", f"{rms_out + nees_out + nis_out} of {4 * r['fixes'] + r['fixes']}",
+                    "yes" if r["familywise"] else "no"])
     return out
 
 
 COLUMNS = ["position fixes", "fixes", "analysis 1-sigma before the last fix (m)",
            "real filter RMS before (m)", "analysis 1-sigma after (m)", "real filter RMS after (m)",
            "NEES before and after, range over the fixes", "NEES 95 % band", "NIS range", "NIS 95 % band",
-           "statistics outside their 95 % band"]
+           "statistics outside their 95 % band", "all inside at the family-wise 95 % level"]
 
 
 def figures(A: Mapping[str, Any]) -> dict[str, tuple[Any, str]]:
@@ -217,7 +241,7 @@ def figures(A: Mapping[str, Any]) -> dict[str, tuple[Any, str]]:
     ax.set_xticks(np.arange(0, 73, 12))
     ax.grid(alpha=0.3)
     ax.set_title(f"fixes every {FIGURE_INTERVAL_H:g} h", fontsize=9)
-    for j, r in enumerate(A["rows"]):
+    for j, r in enumerate(r for r in A["rows"] if not r.get("ignores")):
         tf = np.asarray(r["time"]) / HOUR
         bx.plot(tf, r["nees_prior"], "o-", ms=3.5, lw=0.8, color=COLORS[j],
                 label=f"every {r['interval_h']:g} h, before")

@@ -864,10 +864,15 @@ def _tables(res: Mapping[str, Any]) -> dict[str, Table]:
             aided.COLUMNS, aided.table_rows(A),
             note=f"{A['file']} with the interval of each row. Analysis: 'rinscov kalman' (horizontal DRMS). Real "
                  f"filter: 'rinscov simulate --monte-carlo', every error term drawn from its stated value as "
-                 f"1-sigma, noises on, truth at {A['rate_hz']:g} Hz, root seed {A['seed']}; RMS of the horizontal "
-                 "error over the runs just before and just after the fix. NEES of the navigation states against "
-                 "the filter's own covariance (which is the analysis' for this optimal filter); the last column "
-                 "counts every RMS, NEES and NIS value at every fix outside its 95 % band (about 5 % by chance).")
+                 f"1-sigma, noises on, truth at {A['rate_hz']:g} Hz, root seed {A['seed']} + the row's index "
+                 "(independent runs per row); RMS of the horizontal error over the runs just before and just after "
+                 "the fix, its band that of the analysis' 1-sigma. NEES of the navigation states against the "
+                 "filter's own covariance (the analysis' for the optimal filters; the last row's filter leaves "
+                 "out the asymmetric scale factors, so the analysis there is the consider analysis of its true "
+                 "error); the next-to-last column counts every RMS, NEES and NIS value at every fix outside its "
+                 "95 % band: about 5 % by chance, and more in one set of runs, whose drawn constants act at every "
+                 "fix; the last column tests each row as a whole, every band at 0.05 / (5 x fixes) (Bonferroni), "
+                 "which a consistent filter fails with probability at most 5 %.")
         if A.get("marine"):
             T["aided_marine"] = Table(
                 "aided_marine", f"The real filter at sea: {A['runs']} Monte Carlo runs per row against the filter's "
@@ -876,7 +881,8 @@ def _tables(res: Mapping[str, Any]) -> dict[str, Table]:
                 note=f"Truth at {A['marine_rate_hz']:g} Hz, root seed {A['seed']}. The ship's filter also estimates "
                      "the EM log's scale, alignment, bias and the sea current, the submarine's its DVL's; both are "
                      "reset in the truth's log after each update. The NEES band is that of one update; over "
-                     "many correlated updates some 5 % fall outside by chance.")
+                     "many correlated updates some 5 % fall outside by chance, more in one set of runs; the last "
+                     "column tests the row as a whole (Bonferroni, as above).")
     rows = []
     for key, s in res["settings"].items():
         rows.append([LABELS[key], s["kind"], f"{s['latitude_deg']:.4g}", f"{s['longitude_deg']:.4g}",
@@ -1100,7 +1106,7 @@ def render(res: Mapping[str, Any], directory: str,
     if "aided" in T:
         A = res["aided"]
         rc = A.get("rate_check")
-        rows12 = [r for r in A["rows"] if r["interval_h"] == 12.0]
+        rows12 = [r for r in A["rows"] if r["interval_h"] == 12.0 and not r.get("ignores")]
         sec2: list[Any] = [
             "The Kalman analysis above predicts what an error-state filter achieves. Here a real one runs: the "
             "filter's own covariance recursion, position fixes made from the nonlinear truth with their own "
@@ -1115,8 +1121,12 @@ def render(res: Mapping[str, Any], directory: str,
             r = rows12[0]
             sec2.append(f"With fixes every 12 h the analysis gives {r['sigma_prior'][-1]:.0f} m just before the "
                         f"72 h fix and the real filter's {A['runs']} runs {r['rms_prior'][-1]:.0f} m; after it "
-                        f"{r['sigma_post'][-1]:.1f} m and {r['rms_post'][-1]:.1f} m. The NEES stays in its band: "
-                        "the filter is consistent, so the analysis' numbers are what the real filter delivers.")
+                        f"{r['sigma_post'][-1]:.1f} m and {r['rms_post'][-1]:.1f} m. "
+                        + ("Every statistic of the row is inside its family-wise band: the filter is consistent, so "
+                           "the analysis' numbers are what the real filter delivers."
+                           if r.get("familywise") else
+                           "Some statistic of the row is outside even its family-wise band: the filter or the "
+                           "analysis is not consistent here."))
         if rc:
             sec2.append(f"Sample rate: the same deterministic closed-loop run at {A['rate_hz']:g} Hz and at "
                         f"{rc['rate_hz']:g} Hz differ by at most {1000 * rc['position_m']:.1f} mm in position and "
