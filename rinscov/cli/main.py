@@ -684,6 +684,39 @@ def cmd_plot(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_imu(args: argparse.Namespace) -> int:
+    """``rinscov imu from-allan FILE``: fit the noise terms of an IMU model
+    file to an Allan deviation table or raw samples
+    (:mod:`rinscov.io.allanfiles`), write the file and the figure; ``args``
+    are the parsed arguments; returns the exit status.
+    """
+    from ..atomic import write_atomic
+    from ..io import allanfiles
+    stem = os.path.splitext(os.path.basename(args.file))[0]
+    out = args.out or f"{stem}_imu.toml"
+    plot = args.plot or f"{stem}_allan.png"
+    if not out.endswith(".toml"):
+        raise RinscovError(f"--out takes a .toml file, got {out!r}", key="--out")
+    if not plot.lower().endswith(".png"):
+        raise RinscovError(f"--plot takes a .png file, got {plot!r}", key="--plot")
+    _writable(out, "--out")
+    _writable(plot, "--plot")
+    data = allanfiles.read(args.file, args.rate)
+    fits = allanfiles.fit_all(data)
+    text = allanfiles.model_text(data, fits, name=f"{stem}-allan")
+    import tomllib
+
+    from ..io.modelfiles import load_imu
+    load_imu(out, tomllib.loads(text))         # what is written reads back as an IMU file
+    from ..report.allanplot import allan_figure
+    from ..report.figures import save_png
+    save_png(allan_figure(data, fits, title=os.path.basename(args.file)), plot)
+    write_atomic(out, text)
+    print(text)
+    print(f"written: {out} (IMU model file), {plot} (figure)")
+    return EXIT_OK
+
+
 def cmd_design(args: argparse.Namespace) -> int:
     """``rinscov design``: dwell or fusion design
     (:func:`rinscov.cli.design.run`); ``args`` are the parsed arguments;
@@ -861,6 +894,15 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", metavar="FILE.png", help="write the figure here (default: a window)")
     s.add_argument("--allow-large", action="store_true", help="run even when the work estimate exceeds the limits")
     s.set_defaults(func=cmd_plot)
+
+    s = sub.add_parser("imu", help="IMU model files from data: 'from-allan' fits the noise terms to an Allan "
+                                   "deviation table or raw samples")
+    s.add_argument("action", choices=["from-allan"])
+    s.add_argument("file", help="CSV: 'tau [s]' and deviation columns, or raw samples (with --rate)")
+    s.add_argument("--rate", type=_positive("Hz"), help="sample rate of raw samples, Hz")
+    s.add_argument("--out", metavar="FILE.toml", help="the IMU model file to write (default: FILE_imu.toml here)")
+    s.add_argument("--plot", metavar="FILE.png", help="the figure of data and fit (default: FILE_allan.png here)")
+    s.set_defaults(func=cmd_imu)
 
     s = sub.add_parser("models", help="list the built-in model files, or copy them into a folder")
     s.add_argument("action", choices=["list", "copy"])
