@@ -166,6 +166,8 @@ EXCEPTIONS = {
     "[--quiet]": "usage synopsis of report; the two examples under it are run",
     "rinscov plot SCENARIO|RESULT.nc|RESULT.mat [--out FILE.png] [--allow-large]":
         "usage synopsis of plot; the example under it is run",
+    "rinscov imu from-allan FILE.csv [--rate HZ] [--out FILE.toml] [--plot FILE.png]":
+        "usage synopsis of imu from-allan; the example under it is run",
 }
 
 # Placeholders filled in, per command: (placeholder, value).  '...' stands

@@ -79,6 +79,9 @@ def listing() -> list[tuple[str, str, str]]:
             kind = kind_of_data(data, p)
             name = data[kind].get("name", "") if isinstance(data[kind], dict) else ""
             out.append((f"{folder}/{p.name}", kind, str(name)))
+    # data files: Allan deviation curves for 'rinscov imu from-allan'
+    for p in sorted((root / "allan").glob("*.csv")):
+        out.append((f"allan/{p.name}", "allan data", p.stem))
     return out
 
 
@@ -88,8 +91,8 @@ def copy_to(dest: str | os.PathLike[str], overwrite: bool = False) -> list[str]:
     Parameters
     ----------
     dest : str or path-like
-        Target folder; it receives ``imu/``, ``schemes/``, ``scenarios/``
-        and ``aids/``.
+        Target folder; it receives ``imu/``, ``schemes/``, ``scenarios/``,
+        ``aids/`` and ``allan/``.
     overwrite : bool
         Replace files that exist already; by default an existing file is an
         error and nothing is copied.
