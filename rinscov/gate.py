@@ -18,18 +18,29 @@ import numpy as np
 
 from . import modulation
 from .checks import FloatArray
-from .earth import DEG, DEG_PER_H
+from .earth import DEG, DEG_PER_H, G0
 from .errors import RinscovError
 from .fusion import Selector, policy_names
+from .imu import ImuErrors
 from .io import ModelFileError, kind_of, kind_of_data, load, read_toml
 from .io.modelfiles import load_imu
 from .schemes import JointSchedule, Scheme
+
+UG = 1e-6 * G0
 
 
 @dataclass(frozen=True)
 class GateRow:
     """One evaluated claim: file, subject (scheme, or schedule / IMU /
-    policy), mode, claim, residual (dimensionless), tolerance, passed."""
+    policy), mode, claim, residual (dimensionless), tolerance, passed.
+
+    With an IMU's values (:func:`physical_rows`): ``equivalent``, the constant
+    error the claimed term leaves over a cycle (rad/s for a gyro term, m/s^2
+    for an accelerometer term: the uncancelled cycle integral of the checked
+    components times the IMU's value, over the period) and its tolerance;
+    ``position``, the largest horizontal position error up to 72 h at rest
+    that the term alone causes (m, the linear model), and its tolerance.
+    ``passed`` needs every tolerance given to hold."""
     file: str
     subject: str
     mode: str
@@ -37,6 +48,11 @@ class GateRow:
     residual: float
     tolerance: float
     passed: bool
+    sensor: str = ""
+    equivalent: float | None = None
+    equivalent_tolerance: float | None = None
+    position: float | None = None
+    position_tolerance: float | None = None
 
 
 @dataclass
@@ -72,7 +88,94 @@ def joint_claims(schedule: JointSchedule, lat: float, C_nb: FloatArray | None = 
             for c in modulation.check_joint_claims(schedule, lat, C_nb)]
 
 
-def check_files(paths: Iterable[str], lat_deg: float = 45.0) -> GateReport:
+POSITION_HOURS = 72.0
+"""Horizon of the position column of :func:`physical_rows`, h."""
+
+
+def _single_term(imu: ImuErrors, term: str) -> ImuErrors:
+    """``imu`` with every error zero but ``term`` (noise terms dropped)."""
+    from dataclasses import replace as _replace
+
+    from .imu import SensorErrors
+    info = modulation.term_info(term)
+    v = modulation.imu_value(imu, term)
+    se = SensorErrors()
+    if info.kind == "mis":
+        m = np.zeros((3, 3))
+        m[info.axis, info.input] = v
+        se = _replace(se, misalignment=m)
+    else:
+        arr = np.zeros(3)
+        arr[info.axis] = v
+        kw: dict[str, object] = {info.kind: arr}
+        se = _replace(se, **kw)  # type: ignore[arg-type]
+    zero = SensorErrors()
+    return ImuErrors(f"{imu.name}:{term}", gyro=se if info.sensor == "gyro" else zero,
+                     accel=se if info.sensor == "accel" else zero)
+
+
+def _position_72h(obj: Scheme | JointSchedule, policy: str | None, k: int, imu: ImuErrors, term: str,
+                  lat: float) -> float:
+    """Largest horizontal position error (m) up to :data:`POSITION_HOURS` at
+    rest at ``lat`` of the linear model with only ``term`` of IMU ``k``."""
+    from .linear.propagate import propagate_scenario
+    from .scenario import Scenario
+    one = _single_term(imu, term)
+    if isinstance(obj, Scheme):
+        sc = Scenario("gate", imus=(one,), scheme=obj, latitude=lat, duration=POSITION_HOURS * 3600.0)
+    else:
+        n = len(obj.schemes)
+        imus = tuple(one if j == k else ImuErrors("zero") for j in range(n))
+        sc = Scenario("gate", imus=imus, schedule=obj, policy=policy or "paper", latitude=lat,
+                      duration=POSITION_HOURS * 3600.0)
+    t = np.arange(0.0, sc.duration + 1.0, 600.0)
+    r = propagate_scenario(sc, times=t, covariance=False)
+    return float(np.max(np.asarray(r.horizontal)))
+
+
+def physical_rows(obj: Scheme | JointSchedule, claims: Sequence["modulation.ClaimResult"], path: str,
+                  imus: Sequence[ImuErrors], lat: float, position: bool = True,
+                  subject_prefix: str = "") -> list[GateRow]:
+    """:class:`GateRow` of ``claims`` of ``obj`` with the IMU values: the
+    equivalent constant error of each claimed term and, with ``position``,
+    its 72 h position error; the file's physical tolerances decide too.
+
+    Parameters
+    ----------
+    obj : the Scheme whose own claims these are, or the JointSchedule of
+        fused-data claims (their ``imu`` names the IMU)
+    claims : the evaluated claims
+    path : file name put into the rows
+    imus : one ImuErrors per IMU of a schedule, or one for all
+    lat : rad
+    position : also compute the 72 h position error (a propagation per claim)
+    """
+    canc = obj.cancels
+    period = obj.period
+    out = []
+    for c in claims:
+        info = modulation.term_info(c.term)
+        k = c.imu if c.imu is not None else 0
+        imu = imus[k] if len(imus) > 1 else imus[0]
+        val = abs(modulation.imu_value(imu, c.term))
+        eq = float(np.linalg.norm(np.asarray(c.integral)[list(c.components)])) * val / period
+        eq_tol = canc.drift_tolerance if info.sensor == "gyro" else canc.accel_tolerance
+        pos = None
+        if position and val > 0:
+            policy = c.scheme.rsplit(" / ", 1)[-1] if c.imu is not None else None
+            pos = _position_72h(obj, policy, k, imu, c.term, lat)
+        elif position:
+            pos = 0.0
+        ok = c.passed and (eq_tol is None or eq <= eq_tol) and (
+            canc.position_tolerance is None or pos is None or pos <= canc.position_tolerance)
+        out.append(GateRow(path, subject_prefix + c.scheme, c.mode, c.claim, c.residual, c.tolerance, ok,
+                           sensor=info.sensor, equivalent=eq, equivalent_tolerance=eq_tol, position=pos,
+                           position_tolerance=canc.position_tolerance))
+    return out
+
+
+def check_files(paths: Iterable[str], lat_deg: float = 45.0, imus: Sequence[ImuErrors] | None = None,
+                position: bool = True) -> GateReport:
     """Evaluate every file; returns a :class:`GateReport`.
 
     Parameters
@@ -82,6 +185,11 @@ def check_files(paths: Iterable[str], lat_deg: float = 45.0) -> GateReport:
     lat_deg : float, deg
         Latitude of the rest-mode check, in degrees (this is the command-line
         value; it is converted to rad here); must lie in [-90, 90].
+    imus : sequence of ImuErrors or None
+        With IMU values: each claim also in physical units
+        (:func:`physical_rows`); one set for every IMU, or one per IMU of a
+        schedule.
+    position : with ``imus``, also the 72 h position error of each claim
     """
     rep = GateReport(lat=lat_deg * DEG)
     if not (-90.0 <= lat_deg <= 90.0):
@@ -90,15 +198,28 @@ def check_files(paths: Iterable[str], lat_deg: float = 45.0) -> GateReport:
     for p in paths:
         try:
             obj = load(p)
+            if imus is not None and isinstance(obj, JointSchedule) and len(imus) not in (1, len(obj.schemes)):
+                raise RinscovError(f"{p}: the schedule has {len(obj.schemes)} IMUs; give one --imu for all or "
+                                   f"one per IMU, not {len(imus)}", key="--imu")
             if isinstance(obj, Scheme):
-                rows = [GateRow(p, c.scheme, c.mode, c.claim, c.residual, c.tolerance, c.passed)
-                        for c in modulation.check_claims(obj, lat=rep.lat)]
+                cl = modulation.check_claims(obj, lat=rep.lat)
+                rows = (physical_rows(obj, cl, p, imus, rep.lat, position) if imus is not None else
+                        [GateRow(p, c.scheme, c.mode, c.claim, c.residual, c.tolerance, c.passed) for c in cl])
             elif isinstance(obj, JointSchedule):
                 rows = []
-                for s in dict((s.name, s) for s in obj.schemes).values():
-                    rows += [GateRow(p, f"{obj.name} / {c.scheme}", c.mode, c.claim, c.residual,
-                                     c.tolerance, c.passed) for c in modulation.check_claims(s, lat=rep.lat)]
-                rows += joint_claims(obj, rep.lat, path=p)
+                for j, s in enumerate(dict((s.name, s) for s in obj.schemes).values()):
+                    cl = modulation.check_claims(s, lat=rep.lat)
+                    if imus is not None:
+                        rows += physical_rows(s, cl, p, imus[:1] if len(imus) == 1 else [imus[j]], rep.lat,
+                                              position, subject_prefix=f"{obj.name} / ")
+                    else:
+                        rows += [GateRow(p, f"{obj.name} / {c.scheme}", c.mode, c.claim, c.residual,
+                                         c.tolerance, c.passed) for c in cl]
+                if imus is not None:
+                    rows += physical_rows(obj, modulation.check_joint_claims(obj, rep.lat), p, imus, rep.lat,
+                                          position)
+                else:
+                    rows += joint_claims(obj, rep.lat, path=p)
             else:
                 raise ModelFileError(f"{p}: 'check' takes scheme or schedule files, this is a "
                                      f"[{kind_of(p)}] file")
@@ -140,6 +261,20 @@ def to_text(rep: GateReport) -> str:
     cols = ["scheme or schedule", "mode", "claim: term cancelled", "residual [-]", "tolerance [-]", "result"]
     rows = [[r.subject, r.mode, r.claim, f"{r.residual:.3e}", f"{r.tolerance:.1e}",
              "ok" if r.passed else "FAIL"] for r in rep.rows]
+    physical = any(r.equivalent is not None for r in rep.rows)
+    if physical:
+        cols = cols[:5] + ["left over [deg/h or ug]", "tolerance [deg/h or ug]", "72 h position [m]",
+                           "tolerance [m]", "result"]
+        rows = []
+        for r in rep.rows:
+            k = 1.0 / DEG_PER_H if r.sensor == "gyro" else 1.0 / UG
+            unit = "deg/h" if r.sensor == "gyro" else "ug"
+            rows.append([r.subject, r.mode, r.claim, f"{r.residual:.3e}", f"{r.tolerance:.1e}",
+                         f"{(r.equivalent or 0.0) * k:.3e} {unit}",
+                         "-" if r.equivalent_tolerance is None else f"{r.equivalent_tolerance * k:.3g} {unit}",
+                         "-" if r.position is None else f"{r.position:.3g}",
+                         "-" if r.position_tolerance is None else f"{r.position_tolerance:.3g}",
+                         "ok" if r.passed else "FAIL"])
     out = [_fmt_table(cols, rows)] if rows else []
     n_fail = sum(not r.passed for r in rep.rows)
     for _f, msg in rep.errors:
@@ -148,6 +283,10 @@ def to_text(rep: GateReport) -> str:
                + (f", {len(rep.errors)} file error(s)" if rep.errors else "")
                + f" (latitude {rep.lat / DEG:g} deg; residual = |uncancelled integral| / integral of |input|, "
                "dimensionless, printed as computed)")
+    if physical:
+        out.append("left over: the constant error the term leaves over one cycle with the IMU's value (uncancelled "
+                   "cycle integral x value / period); 72 h position: the largest horizontal error up to 72 h at rest "
+                   "of the linear model with that term alone; '-': no tolerance in the file's [cancels]")
     return "\n".join(out)
 
 
@@ -217,7 +356,8 @@ INTEGRAL_MODES_LINE = (
 
 
 def _integral_block(group: str, rows: Sequence[tuple[str, str, FloatArray, float, float | None,
-                                                      FloatArray | None]], with_imu: bool) -> list[str]:
+                                                      FloatArray | None]], with_imu: bool,
+                    period: float = 1.0) -> list[str]:
     """The lines of one unit group of the integrals table: headers in words
     with units, round-off printed as 0 (scale per column: the group's
     largest magnitude, :mod:`rinscov.display`)."""
@@ -232,6 +372,7 @@ def _integral_block(group: str, rows: Sequence[tuple[str, str, FloatArray, float
         headers.append(dh_head)
     if with_imu:
         headers.append(f"with the IMU's value [x, y, z] {imu_unit}")
+        headers.append("as a constant error over the cycle [x, y, z] [deg/h (gyro) or ug (accel)]")
         s_imu = {sensor: max((float(np.max(np.abs(cast(FloatArray, r[5])))) for r in rows
                               if r[0].startswith(sensor)), default=0.0) for sensor in modulation.SENSORS}
     cells = []
@@ -241,7 +382,10 @@ def _integral_block(group: str, rows: Sequence[tuple[str, str, FloatArray, float
             dh = 0.0 if up_dh is None or ups[i] == 0.0 else up_dh
             row.append(f"{dh + 0.0:.4e}")
         if with_imu:
-            row.append(_vec(round_off(cast(FloatArray, E), s_imu[term.split("_")[0]])))
+            Er = round_off(cast(FloatArray, E), s_imu[term.split("_")[0]])
+            row.append(_vec(Er))
+            k = 1.0 / DEG_PER_H if term.startswith("gyro") else 1.0 / UG
+            row.append(_vec(np.asarray(Er) / period * k))
         cells.append(row)
     return [title] + text_table(headers, cells, left=2, width=20)
 
@@ -337,13 +481,15 @@ def integrals_report(path: str, lat_deg: float = 45.0, symbolic: bool = False, a
                 if imu is not None:
                     E = np.asarray(I) * modulation.imu_value(imu, term)
                     rec["with_imu_value"] = [float(x) for x in E]
+                    rec["constant_error"] = [float(x) / T for x in E]
+                    rec["constant_error_unit"] = "rad/s" if info.sensor == "gyro" else "m/s^2"
                 records.append(rec)
                 group = "bias" if info.kind == "bias" else info.sensor
                 groups[group].append((term, m, np.asarray(I, dtype=float), up, up_dh, E))
         for g, rows in groups.items():
             if rows:
                 text.append("")
-                text += _integral_block(g, rows, imu is not None)
+                text += _integral_block(g, rows, imu is not None, T)
         text.append("")
         text.append(INTEGRAL_MODES_LINE)
     if as_json:

@@ -141,10 +141,21 @@ class Cancellation:
         Terms whose rotation-coupling part (paper eq. 15) must vanish.
     tolerance : float
         Largest relative residual accepted (dimensionless).
+    drift_tolerance : float or None, rad/s
+        With an IMU's values (``rinscov check --imu``): the largest constant
+        gyro error a claimed gyro term may leave over a cycle.
+    accel_tolerance : float or None, m/s^2
+        The same for accelerometer terms.
+    position_tolerance : float or None, m
+        The largest horizontal position error, up to 72 h at rest, that the
+        term alone may cause with the IMU's value (linear model).
     """
     rest: tuple[str, ...] = ()
     coupling: tuple[str, ...] = ()
     tolerance: float = 1e-9
+    drift_tolerance: float | None = None
+    accel_tolerance: float | None = None
+    position_tolerance: float | None = None
 
 
 @dataclass(frozen=True)

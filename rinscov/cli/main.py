@@ -18,6 +18,7 @@ from ..errors import RinscovError
 
 if TYPE_CHECKING:
     from ..checks import FloatArray
+    from ..imu import ImuErrors
     from ..linear.propagate import PropagationResult
     from ..scenario import Aiding, Scenario
     from ..truth.config import TruthConfig
@@ -221,7 +222,8 @@ def cmd_check(args: argparse.Namespace) -> int:
     """
     from .. import gate
     _writable(args.junit, "--junit")
-    report = gate.check_files(args.files, lat_deg=args.lat)
+    imus = [_load_imu_arg(f) for f in args.imu] if args.imu else None
+    report = gate.check_files(args.files, lat_deg=args.lat, imus=imus)
     if args.junit:
         from ..atomic import write_atomic
         write_atomic(args.junit, gate.to_junit(report))
@@ -229,6 +231,16 @@ def cmd_check(args: argparse.Namespace) -> int:
     if report.errors:
         return EXIT_BAD_INPUT
     return EXIT_OK if report.passed else EXIT_FAIL
+
+
+def _load_imu_arg(path: str) -> "ImuErrors":
+    """An ``[imu]`` file given to ``--imu``, or an error naming the option."""
+    from ..io import kind_of_data, read_toml
+    from ..io.modelfiles import load_imu
+    data = read_toml(path)
+    if kind_of_data(data, path) != "imu":
+        raise RinscovError(f"expected an [imu] file, {path} is a [{kind_of_data(data, path)}] file", key="--imu")
+    return load_imu(path, data)
 
 
 def cmd_propagate(args: argparse.Namespace) -> int:
@@ -802,6 +814,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true", help="JSON instead of a table")
     s.add_argument("--junit", metavar="FILE", help="also write JUnit XML")
     s.add_argument("--lat", type=_latitude, default=45.0, help="latitude, deg (default 45)")
+    s.add_argument("--imu", action="append", metavar="FILE",
+                   help="an [imu] file: each claim also as the error it leaves (deg/h, ug) and its 72 h position "
+                        "error, against the file's physical tolerances; once for every IMU or once per IMU")
     s.set_defaults(func=cmd_check)
 
     s = sub.add_parser("propagate", help="linear error propagation of a scenario")

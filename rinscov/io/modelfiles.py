@@ -127,8 +127,11 @@ def _segment(seg: object, defaults: dict[str, Any], where: str) -> Rotate | Stop
     return Stop(d, label=string(seg, "label", where, ""), symbol=string(seg, "symbol", where))
 
 
+_PHYSICAL_TOLERANCES = {"drift_tolerance": "rate", "accel_tolerance": "accel", "position_tolerance": "length"}
+
+
 def _cancellation(table: dict[str, Any], where: str) -> Cancellation:
-    check_keys(table, ("rest", "coupling", "tolerance"), where)
+    check_keys(table, ("rest", "coupling", "tolerance") + tuple(_PHYSICAL_TOLERANCES), where)
     for key in ("rest", "coupling"):
         v = table.get(key, [])
         if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
@@ -141,8 +144,15 @@ def _cancellation(table: dict[str, Any], where: str) -> Cancellation:
     tol = table.get("tolerance", 1e-9)
     if not isinstance(tol, (int, float)) or isinstance(tol, bool) or not tol > 0:
         raise ModelFileError(f"{where}.tolerance: expected a positive number, got {tol!r}")
+    phys: dict[str, float] = {}
+    for key, kind in _PHYSICAL_TOLERANCES.items():
+        if key in table:
+            v = at(parse, table[key], kind, f"{where}.{key}")
+            if not v > 0:
+                raise ModelFileError(f"{where}.{key}: expected a positive quantity, got {table[key]!r}")
+            phys[key] = v
     return Cancellation(rest=tuple(table.get("rest", [])), coupling=tuple(table.get("coupling", [])),
-                        tolerance=float(tol))
+                        tolerance=float(tol), **phys)
 
 
 def load_scheme(path: str | os.PathLike[str], data: dict[str, Any] | None = None) -> Scheme:
