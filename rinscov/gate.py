@@ -11,7 +11,7 @@ a traceback.  Renderers: terminal text, JSON and JUnit XML.
 import json
 from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass, field
-from typing import cast
+from typing import TYPE_CHECKING, cast
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
@@ -25,6 +25,9 @@ from .imu import ImuErrors
 from .io import ModelFileError, kind_of, kind_of_data, load, read_toml
 from .io.modelfiles import load_imu
 from .schemes import JointSchedule, Scheme
+
+if TYPE_CHECKING:
+    from .scenario import Scenario
 
 UG = 1e-6 * G0
 
@@ -60,6 +63,7 @@ class GateReport:
     rows: list[GateRow] = field(default_factory=list)
     errors: list[tuple[str, str]] = field(default_factory=list)    # (file, message)
     lat: float = 45.0 * DEG
+    scenario_files: int = 0          # scenario files, checked at their own latitude
 
     @property
     def passed(self) -> bool:
@@ -198,30 +202,43 @@ def check_files(paths: Iterable[str], lat_deg: float = 45.0, imus: Sequence[ImuE
     for p in paths:
         try:
             obj = load(p)
-            if imus is not None and isinstance(obj, JointSchedule) and len(imus) not in (1, len(obj.schemes)):
+            lat_here = rep.lat
+            file_imus = imus
+            if kind_of(p) == "scenario":
+                # a scenario: its scheme or schedule, its IMUs (unless --imu) and its latitude
+                sc = cast("Scenario", obj)
+                rot = sc.schedule if sc.schedule is not None else sc.scheme
+                if rot is None:
+                    raise ModelFileError(f"{p}: a strapdown scenario (no scheme) has nothing to cancel")
+                obj = rot
+                file_imus = list(imus) if imus is not None else list(sc.imus)
+                lat_here = sc.latitude
+                rep.scenario_files += 1
+            n_sets = 0 if file_imus is None else len(file_imus)
+            if isinstance(obj, JointSchedule) and n_sets not in (0, 1, len(obj.schemes)):
                 raise RinscovError(f"{p}: the schedule has {len(obj.schemes)} IMUs; give one --imu for all or "
-                                   f"one per IMU, not {len(imus)}", key="--imu")
+                                   f"one per IMU, not {n_sets}", key="--imu")
             if isinstance(obj, Scheme):
-                cl = modulation.check_claims(obj, lat=rep.lat)
-                rows = (physical_rows(obj, cl, p, imus, rep.lat, position) if imus is not None else
+                cl = modulation.check_claims(obj, lat=lat_here)
+                rows = (physical_rows(obj, cl, p, file_imus, lat_here, position) if file_imus is not None else
                         [GateRow(p, c.scheme, c.mode, c.claim, c.residual, c.tolerance, c.passed) for c in cl])
             elif isinstance(obj, JointSchedule):
                 rows = []
                 for j, s in enumerate(dict((s.name, s) for s in obj.schemes).values()):
-                    cl = modulation.check_claims(s, lat=rep.lat)
-                    if imus is not None:
-                        rows += physical_rows(s, cl, p, imus[:1] if len(imus) == 1 else [imus[j]], rep.lat,
-                                              position, subject_prefix=f"{obj.name} / ")
+                    cl = modulation.check_claims(s, lat=lat_here)
+                    if file_imus is not None:
+                        own = file_imus[:1] if len(file_imus) == 1 else [file_imus[j]]
+                        rows += physical_rows(s, cl, p, own, lat_here, position, subject_prefix=f"{obj.name} / ")
                     else:
                         rows += [GateRow(p, f"{obj.name} / {c.scheme}", c.mode, c.claim, c.residual,
                                          c.tolerance, c.passed) for c in cl]
-                if imus is not None:
-                    rows += physical_rows(obj, modulation.check_joint_claims(obj, rep.lat), p, imus, rep.lat,
-                                          position)
+                if file_imus is not None:
+                    rows += physical_rows(obj, modulation.check_joint_claims(obj, lat_here), p, file_imus,
+                                          lat_here, position)
                 else:
-                    rows += joint_claims(obj, rep.lat, path=p)
+                    rows += joint_claims(obj, lat_here, path=p)
             else:
-                raise ModelFileError(f"{p}: 'check' takes scheme or schedule files, this is a "
+                raise ModelFileError(f"{p}: 'check' takes scheme, schedule or scenario files, this is a "
                                      f"[{kind_of(p)}] file")
             if not rows:
                 rows = []
@@ -281,8 +298,9 @@ def to_text(rep: GateReport) -> str:
         out.append(f"error: {msg}")
     out.append(f"{len(rep.rows) - n_fail} passed, {n_fail} failed"
                + (f", {len(rep.errors)} file error(s)" if rep.errors else "")
-               + f" (latitude {rep.lat / DEG:g} deg; residual = |uncancelled integral| / integral of |input|, "
-               "dimensionless, printed as computed)")
+               + f" (latitude {rep.lat / DEG:g} deg"
+               + ("; scenario files at their own" if rep.scenario_files else "")
+               + "; residual = |uncancelled integral| / integral of |input|, dimensionless, printed as computed)")
     if physical:
         out.append("left over: the constant error the term leaves over one cycle with the IMU's value (uncancelled "
                    "cycle integral x value / period); 72 h position: the largest horizontal error up to 72 h at rest "

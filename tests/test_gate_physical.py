@@ -119,3 +119,16 @@ def test_integrals_print_the_constant_error(capsys):
     assert main(["integrals", model("schemes", "four_position.toml"), "--imu", model("imu", "paper_imu1.toml"),
                  "--mode", "rest"]) == 0
     assert "6.0000e-04]" in capsys.readouterr().out
+
+
+def test_a_scenario_file_is_checked_with_its_imus_and_latitude():
+    """check on a scenario: its schedule, its IMU files and its latitude, the
+    same rows as the schedule file with those IMUs at that latitude."""
+    from rinscov.io import load as load_file
+    sc = load_file(model("scenarios", "paper_joint.toml"))
+    a = gate.check_files([model("scenarios", "paper_joint.toml")], position=False)
+    b = gate.check_files([model("schemes", "joint_six_position.toml")], lat_deg=sc.latitude / DEG,
+                         imus=list(sc.imus), position=False)
+    assert a.passed and a.scenario_files == 1 and len(a.rows) == len(b.rows) > 0
+    for r, q in zip(a.rows, b.rows):
+        assert (r.claim, r.mode) == (q.claim, q.mode) and r.equivalent == pytest.approx(q.equivalent, abs=1e-30)
