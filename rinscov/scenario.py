@@ -618,6 +618,8 @@ class Aiding:
 
 
 DEFAULT_BUDGET_TIMES = (3600.0, 86400.0, 259200.0)
+MAX_MOUNTING = math.pi / 180.0
+"""Largest mounting error per axis, rad (1 deg: the model is first order in it)."""
 
 
 @dataclass(frozen=True)
@@ -659,6 +661,13 @@ class Scenario:
         aiding
     lever_arms : LeverArms, where the IMUs and the log sit (all at the
         reference point by default)
+    mounting : tuple of (3,) rad, per IMU of a joint schedule: the rotation
+        of its turntable base in b that the navigation does not know, ``C_b
+        base_true = (I + [mu x]) C_b base_nominal`` (the calibration error of
+        the mounting between the IMUs; empty: none).  The navigation resolves
+        each IMU's data into b with the nominal mounting, so while it uses IMU
+        ``k`` it sees an attitude error ``mu_k`` more (the hand-over error of
+        a fusion switch; ``docs/error_model.md``).
     """
     name: str
     imus: tuple[ImuErrors, ...]
@@ -681,6 +690,7 @@ class Scenario:
     navigation: Navigation = field(default_factory=Navigation)
     log: VelocityLog | None = None
     lever_arms: LeverArms = field(default_factory=LeverArms)
+    mounting: tuple[tuple[float, float, float], ...] = ()
 
     def __post_init__(self) -> None:
         imus = tuple(self.imus) if not isinstance(self.imus, ImuErrors) else (self.imus,)
@@ -754,6 +764,36 @@ class Scenario:
             self._check_aiding()
         self._check_navigation()
         self._check_lever_arms()
+        self._check_mounting()
+
+    def _check_mounting(self) -> None:
+        mo = []
+        for k, m in enumerate(self.mounting):
+            v = np.asarray(m, dtype=float)
+            if v.shape != (3,) or not np.all(np.isfinite(v)):
+                raise ScenarioError(f"scenario {self.name!r}: the mounting error of IMU {k + 1} must be 3 finite "
+                                    f"angles, got {m!r}", key=f"mounting.imu{k + 1}")
+            if np.max(np.abs(v)) > MAX_MOUNTING:
+                raise ScenarioError(f"scenario {self.name!r}: the mounting error of IMU {k + 1} exceeds 1 deg per "
+                                    "axis; the error model is linear in it (small angles)", key=f"mounting.imu{k + 1}")
+            mo.append((float(v[0]), float(v[1]), float(v[2])))
+        if len(mo) > len(self.imus):
+            raise ScenarioError(f"scenario {self.name!r}: mounting errors are given for {len(mo)} IMUs but the "
+                                f"scenario has {len(self.imus)}", key=f"mounting.imu{len(mo)}")
+        if any(any(x != 0.0 for x in m) for m in mo) and self.schedule is None:
+            raise ScenarioError(f"scenario {self.name!r}: a mounting error needs a joint schedule: with one IMU "
+                                "the navigation runs in its own frame and a base misalignment only turns the "
+                                "reported attitude (a boresight offset), not the navigation", key="mounting")
+        object.__setattr__(self, "mounting", tuple(mo))
+
+    @property
+    def has_mounting(self) -> bool:
+        """Whether some IMU has a mounting error."""
+        return any(any(x != 0.0 for x in m) for m in self.mounting)
+
+    def mount_error(self, k: int) -> FloatArray:
+        """The mounting error of IMU ``k`` (from 0), (3,) rad."""
+        return np.array(self.mounting[k] if k < len(self.mounting) else (0.0, 0.0, 0.0))
 
     def _check_lever_arms(self) -> None:
         la = self.lever_arms

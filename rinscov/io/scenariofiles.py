@@ -150,7 +150,7 @@ _AIDING = AIDING_KINDS + ("filter", "gate")
 _MEASUREMENT = ("sigma", "interval", "start", "end", "filter_sigma", "outages", "reset")
 _SIGMA_KIND = {"position": "length", "depth": "length", "zero_velocity": "speed", "velocity_log": "speed"}
 _FILTER = ("imu", "imus", "sigma_scale", "ignores", "initial")
-_TOP = ("scenario", "vehicle", "vertical", "initial", "aiding", "navigation", "aids")
+_TOP = ("scenario", "vehicle", "vertical", "initial", "aiding", "navigation", "aids", "mounting")
 _NAVIGATION = ("horizontal", "azimuth", "phases", "internal", "external", "azimuth_loop")
 _PHASE = ("start", "horizontal", "azimuth")
 _DESIGNS = {"internal": (InternalNetwork, {"damping": "ratio", "lag_time": "time"}),
@@ -193,6 +193,13 @@ def _lever_arms(tab: object, n_imu: int, has_log: bool, where: str) -> LeverArms
         kw["sigma"] = at(parse, tab["sigma"], "length", f"{where}.sigma")
     keys = {k: f"{where}.{k}" for k in imu_keys + ("log", "compensated", "sigma")}
     return build(LeverArms, kw, where, keys)
+
+
+def _mounting_keys(path: str | os.PathLike[str], n_imu: int) -> dict[str, str]:
+    """Where a scenario's mounting errors come from in its file (for :func:`build`)."""
+    keys = {"mounting": f"{path}: mounting"}
+    keys.update({f"mounting.imu{k + 1}": f"{path}: mounting.imu{k + 1}" for k in range(n_imu)})
+    return keys
 
 
 def load_scenario(path: str | os.PathLike[str], data: dict[str, Any] | None = None) -> Scenario:
@@ -250,6 +257,23 @@ def load_scenario(path: str | os.PathLike[str], data: dict[str, Any] | None = No
             kw["lever_arms"] = _lever_arms(data["vehicle"]["lever_arm"], len(imus),
                                            isinstance(data.get("aids"), dict) and "log" in data["aids"],
                                            f"{wv}.lever_arm")
+    if "mounting" in data:
+        wm = f"{path}: mounting"
+        tab = data["mounting"]
+        mkeys = tuple(f"imu{k + 1}" for k in range(len(imus)))
+        if isinstance(tab, dict):
+            extra = [k for k in tab if k.startswith("imu") and k not in mkeys and k[3:].isdigit()]
+            if extra:
+                raise ModelFileError(f"{wm}.{extra[0]}: the scenario has {len(imus)} IMUs ({', '.join(mkeys)})")
+        check_keys(tab, mkeys, wm)
+        mo = []
+        for k in mkeys:
+            v = tab.get(k, ["0 arcsec", "0 arcsec", "0 arcsec"])
+            if not isinstance(v, list) or len(v) != 3:
+                raise ModelFileError(f"{wm}.{k}: expected 3 angles [about x, about y, about z] such as "
+                                     "[\"10 arcsec\", \"-5 arcsec\", \"20 arcsec\"]")
+            mo.append(tuple(at(parse_vector, v, "angle", f"{wm}.{k}")))
+        kw["mounting"] = tuple(mo)
     if "vertical" in data:
         wz = f"{path}: vertical"
         tab = data["vertical"]
@@ -276,7 +300,7 @@ def load_scenario(path: str | os.PathLike[str], data: dict[str, Any] | None = No
         kw["aiding"] = _aiding(path, data["aiding"], kw.get("vertical", VerticalChannel()),
                                kw.get("vehicle", VehicleMotion()), kw.get("log"), kw.get("duration", _DURATION))
     if "navigation" not in data:
-        return build(Scenario, kw, w)
+        return build(Scenario, kw, w, _mounting_keys(path, len(imus)))
     nav, phase_keys = _navigation(path, data["navigation"])
     kw["navigation"] = nav
     external = [k for p, k in zip(nav.phases, phase_keys) if p.horizontal == "external"]
@@ -287,7 +311,7 @@ def load_scenario(path: str | os.PathLike[str], data: dict[str, Any] | None = No
     late = [k for p, k in zip(nav.phases, phase_keys) if p.start >= duration]
     wn = f"{path}: navigation"
     keys = {"navigation": f"{late[0]}.start" if late else f"{wn}.phases", "log": log_key,
-            "lag_time": f"{wn}.internal.lag_time"}
+            "lag_time": f"{wn}.internal.lag_time", **_mounting_keys(path, len(imus))}
     sc = build(Scenario, kw, w, keys)
     if "internal" in data["navigation"]:
         try:                    # a stated design must exist, used or not (its lag time is bounded)

@@ -71,7 +71,7 @@ def _kind_of(term: str) -> str:
     ``imu1.gyro_gm_x`` -> ``imu1.gyro_bias_instability``; ``log.mis_z`` ->
     ``log.misalignment``, ``log.bias_x`` -> ``log.bias``, ``log.current_E``
     -> ``log.current``; ``imu1.lever_y`` -> ``imu1.lever_arm``, ``log.lever_z``
-    -> ``log.lever_arm``."""
+    -> ``log.lever_arm``; ``imu2.mount_z`` -> ``imu2.mounting``."""
     head, _, tail = term.partition(".")
     if head == "initial":
         return "initial." + _INITIAL_KIND[tail.split("_")[0]]
@@ -81,6 +81,8 @@ def _kind_of(term: str) -> str:
     parts = tail.split("_")
     if len(parts) == 2 and parts[0] == "lever":          # imu1.lever_x -> imu1.lever_arm
         return f"{head}.lever_arm"
+    if len(parts) == 2 and parts[0] == "mount":          # imu2.mount_z -> imu2.mounting
+        return f"{head}.mounting"
     if len(parts) == 3 and parts[1] in ("bias", "scale", "asym", "mis"):
         return f"{head}.{parts[0]}_{parts[1]}"
     if len(parts) == 3 and parts[1] == "gm":

@@ -370,6 +370,13 @@ class ErrorModel:
                 self.lever_log = slice(len(names), len(names) + 3)
                 names += [f"log.lever_{a}" for a in "xyz"]
             decay += [0.0] * (len(names) - first)
+        self.mount_layout: list[slice] = []
+        """Per IMU, the slice of ``imu{k}.mount_{x,y,z}`` (empty without mounting errors)."""
+        if sc.has_mounting:
+            for k in range(sc.n_imu):
+                self.mount_layout.append(slice(len(names), len(names) + 3))
+                names += [f"imu{k + 1}.mount_{a}" for a in "xyz"]
+            decay += [0.0] * (3 * sc.n_imu)
         self.states = tuple(names)
         self.index = {n: i for i, n in enumerate(self.states)}
         self.n = len(self.states)
@@ -697,6 +704,20 @@ class ErrorModel:
             CL = C_nb @ self._lever_matrix(tt, C_nb, w_ib_b, w_nb)     # uncompensated f at l, resolved in n
             for k, sl in enumerate(self.lever_layout):
                 out[:, DV, sl.start - nn:sl.stop - nn] = w[:, k][:, None, None] * CL
+        if self.mount_layout and constants:
+            # IMU k's data resolved with the nominal mounting: d omega_b = [omega_ib_b x] mu_k,
+            # d f_b = [f_b x] mu_k while it is used (docs/error_model.md, "mounting errors")
+            tt = np.atleast_1d(np.asarray(t, dtype=float))
+            C_nb = self._vehicle_C_nb(tt)
+            w_ie, w_en, f_n = self.trajectory.rates(tt)
+            w_nb = np.zeros((len(tt), 3)) if self.vehicle.static else self.vehicle.attitude(tt)[1]
+            w_ib_b = _tmul(C_nb, w_ie + w_en) + w_nb
+            G = -np.matmul(C_nb, skew(w_ib_b))
+            A = np.matmul(C_nb, skew(_tmul(C_nb, f_n)))
+            for k, sl in enumerate(self.mount_layout):
+                wk = w[:, k][:, None, None]
+                out[:, PSI, sl.start - nn:sl.stop - nn] = wk * G
+                out[:, DV, sl.start - nn:sl.stop - nn] = wk * A
         if self.log is not None:
             self._log_inputs(np.atleast_1d(np.asarray(t, dtype=float)), out, constants)
         return self._finish_B(out)
@@ -843,6 +864,8 @@ class ErrorModel:
             x[sl] = self.lever_arms.error(k)
         if self.lever_log is not None:
             x[self.lever_log] = self.lever_arms.error(None)
+        for k, sl in enumerate(self.mount_layout):
+            x[sl] = self.scenario.mount_error(k)
         if self.vertical.mode == "fixed":
             x[[5, 8]] = 0.0
         return x

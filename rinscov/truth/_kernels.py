@@ -1255,7 +1255,7 @@ def draw_white(g, m, nbuf):
 @njit(**_JIT_ALLOC)
 def run(i0, n, fs, mode, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
         ep, ept, sst, gens, need, sstart, sw, sper, selst, nav, truth, gl, nsub, order, oevery, out, orow,
-        dmp, dst, lgen, lgp, lgs):
+        dmp, dst, lgen, lgp, lgs, mmu):
     """Generate, corrupt and navigate samples ``i0 .. i0 + n - 1``.
 
     Horizontal damping: ``dmp`` is ``[k1, k2, a, tau2, kappa, P, starts (P),
@@ -1272,6 +1272,15 @@ def run(i0, n, fs, mode, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
     next row.  ``gens`` holds one numpy Generator per IMU; see
     :func:`draw_bias_normals` and :func:`draw_white` for the order in which
     they are used.
+
+    Mounting errors (mode 1): ``mmu[m]`` (3,) rad is the rotation of IMU
+    ``m``'s base in b that the navigator does not know.  Its ideal increments
+    are those of the true mounting, ``x_p_true = C_pb (I - [mu x]) C_bp x_p =
+    x_p - (C_pb mu) x x_p`` (``C_bp`` at the sample's middle: exact for a
+    stopped IMU, the only kind the fusion policies use; the ``|x|``
+    integrals of the asymmetric scale factor keep the nominal input, a
+    second-order difference), and they are resolved into b with the nominal
+    ``C_bp`` as always.
     """
     n_imu = mfl.shape[0]
     nbuf = np.zeros((n_imu, 18))
@@ -1282,10 +1291,14 @@ def run(i0, n, fs, mode, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
     meas = np.zeros((2, 3))
     contrib = np.zeros((n_imu, 2, 3))
     scratch = np.zeros((4, 3, 3))
+    Cmu = np.zeros((3, 3))
     dt_nom = 1.0 / fs
     moving = vf[VF_VEH + 7] != 0.0 or vf[VF_VEH + 8] != 0.0
     h0, vU = vf[VF_VEH + 6], vf[VF_VEH + 9]
     P = sstart.shape[0]
+    has_mu = np.zeros(n_imu, dtype=np.bool_)
+    for m in range(n_imu):
+        has_mu[m] = mmu[m, 0] != 0.0 or mmu[m, 1] != 0.0 or mmu[m, 2] != 0.0
     nph = int(dmp[5])
     has_log = lgp.shape[0] == LG_SIZE
     # lever arms: mode 0 compensates in p inside generate (ms[0, MS_LC:]), mode 1 here in b
@@ -1358,8 +1371,18 @@ def run(i0, n, fs, mode, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
                     if need[m, 0] != 0:
                         draw_white(gens[m], m, nbuf)
                     generate(m, a, b, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms, gl, nsub, res)
-                    inject(m, dt, res, ep, ept, sst, need, nbuf, contrib[m], meas)
                     th, _ = theta(m, tm, mst, ms, pc)
+                    if has_mu[m]:
+                        mount_cbp(m, th, mst, ms, mint, geo, Cmu)
+                        ux = Cmu[0, 0] * mmu[m, 0] + Cmu[1, 0] * mmu[m, 1] + Cmu[2, 0] * mmu[m, 2]
+                        uy = Cmu[0, 1] * mmu[m, 0] + Cmu[1, 1] * mmu[m, 1] + Cmu[2, 1] * mmu[m, 2]
+                        uz = Cmu[0, 2] * mmu[m, 0] + Cmu[1, 2] * mmu[m, 1] + Cmu[2, 2] * mmu[m, 2]
+                        for r in range(2):
+                            cx, cy, cz = _cross(ux, uy, uz, res[r, 0], res[r, 1], res[r, 2])
+                            res[r, 0] -= cx
+                            res[r, 1] -= cy
+                            res[r, 2] -= cz
+                    inject(m, dt, res, ep, ept, sst, need, nbuf, contrib[m], meas)
                     ax, ay, az = still_cbp_apply(m, th, meas[0, 0], meas[0, 1], meas[0, 2], mst, ms, mint, geo)
                     bx, by, bz = still_cbp_apply(m, th, meas[1, 0], meas[1, 1], meas[1, 2], mst, ms, mint, geo)
                     tx += w * ax

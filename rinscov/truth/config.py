@@ -170,6 +170,10 @@ class TruthConfig:
     lever_arms : rinscov.scenario.LeverArms, where the IMUs and the log sit
         in b and what the navigator compensates (default: all at the
         reference point)
+    mounting : tuple of (3,) rad, per IMU of a joint run: the rotation of its
+        turntable base that the navigator does not know (``C_b base_true =
+        (I + [mu x]) C_b base_nominal``): the IMU's data are generated for the
+        true mounting and resolved into b with the nominal one; empty: none
     lever_offsets : tuple of (3,) m, survey errors of the lever arms of this
         run, one per IMU then one for the log, added to the true lever arms
         (the compensation keeps the surveyed values); empty: all zero
@@ -203,6 +207,7 @@ class TruthConfig:
     log: VelocityLog | None = None
     lever_arms: LeverArms = field(default_factory=LeverArms)
     lever_offsets: tuple[tuple[float, float, float], ...] = ()
+    mounting: tuple[tuple[float, float, float], ...] = ()
 
     def __post_init__(self) -> None:
         imus = (self.imus,) if isinstance(self.imus, ImuErrors) else tuple(self.imus)
@@ -290,8 +295,18 @@ class TruthConfig:
                                    f"({len(imus) + 1}), got {len(off)}")
         object.__setattr__(self, "lever_offsets",
                            tuple(tuple(float(v) for v in vector3(o, "lever offset", TruthConfigError)) for o in off))
+        mo = tuple(tuple(float(v) for v in vector3(m, "mounting error", TruthConfigError)) for m in self.mounting)
+        if len(mo) > len(imus):
+            raise TruthConfigError(f"mounting errors are given for {len(mo)} IMUs, the run has {len(imus)}")
+        if any(any(v != 0.0 for v in m) for m in mo) and not isinstance(self.scheme, JointSchedule):
+            raise TruthConfigError("a mounting error needs a joint schedule (one IMU navigates in its own frame)")
+        object.__setattr__(self, "mounting", mo)
 
     # ------------------------------------------------------------ derived
+    def mount_error(self, k: int) -> FloatArray:
+        """The mounting error of IMU ``k`` (from 0), (3,) rad."""
+        return np.array(self.mounting[k] if k < len(self.mounting) else (0.0, 0.0, 0.0))
+
     @property
     def kind(self) -> str:
         """``"joint"``, ``"single"`` or ``"strapdown"``."""
@@ -398,7 +413,8 @@ class TruthConfig:
                   initial_attitude_error=tuple(init.attitude), initial_velocity_error=tuple(init.velocity),
                   initial_position_error=tuple(init.position),
                   navigation=getattr(scenario, "navigation", Navigation()), log=getattr(scenario, "log", None),
-                  lever_arms=getattr(scenario, "lever_arms", LeverArms()))
+                  lever_arms=getattr(scenario, "lever_arms", LeverArms()),
+                  mounting=tuple(getattr(scenario, "mounting", ())))
         kw.update(overrides)
         return cls(**kw)
 

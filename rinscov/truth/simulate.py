@@ -88,6 +88,7 @@ class TruthRun:
             self.sstart, self.sw, self.sper = np.zeros(1), np.ones((1, 1)), 1e300
             C_bp0 = mount_C_bp(self.mounts, self.mst, self.ms, 0, 0.0)
         self.selst = np.zeros(2, dtype=np.int64)
+        self.mmu = np.ascontiguousarray(np.stack([config.mount_error(k) for k in range(config.n_imu)]))
         # vertical channel (mode, w0, zeta, loop order, k3), see _kernels.nav_step
         w0 = 1.0 / config.vertical_time_constant
         self.vch = np.array([float(VERTICAL_MODES.index(config.vertical)), w0, config.vertical_damping,
@@ -163,7 +164,7 @@ class TruthRun:
               self.mst, self.ms, *self.errs.kernel_args(), *self.streams.kernel_args(),
               self.sstart, self.sw, self.sper, self.selst, self.nav, self.truth, self.gl,
               self.nsub, ALGORITHMS[c.algorithm], c.output_every, self.out, self.orow,
-              self.dmp, self.dst, self.lgen, self.lgp, self.lgs)
+              self.dmp, self.dst, self.lgen, self.lgp, self.lgs, self.mmu)
         self.i = i0 + n
 
     def advance(self, i_end: int, progress: Callable[[int, int], object] | None = None,
