@@ -52,8 +52,8 @@ NIS, both with chi-square bounds over a Monte Carlo.
 What the filter can reset today: the nine navigation states, per IMU the
 30 constant sensor terms and the Gauss-Markov bias states, and the velocity
 log's constants and sea current (:meth:`TruthRun.compensate_log`).  A
-filter model with damping-loop (internal damping) or lever-arm states is
-refused with a clear error: their resets are not written yet.
+filter model with damping-loop (internal damping), lever-arm or mounting
+states is refused with a clear error: their resets are not written yet.
 """
 import math
 import time as _time
@@ -189,7 +189,7 @@ def _check_model(model: ErrorModel, aiding: Aiding) -> None:
     if model.n_nav != 9:
         raise ClosedLoopError("the truth filter cannot reset damping-loop states yet (the scenario's "
                               "navigation damps a loop); 'rinscov kalman' analyses it")
-    odd = [s for s in model.states[9:] if ".lever_" in s]
+    odd = [s for s in model.states[9:] if ".lever_" in s or ".mount_" in s]
     if odd:
         raise ClosedLoopError(f"the truth filter cannot reset the state {odd[0]!r} yet; "
                               "'rinscov kalman' analyses it")

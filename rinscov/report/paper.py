@@ -123,7 +123,8 @@ CACHE_FORMAT, CACHE_VERSION = "rinscov-report-cache", 1
 MANIFEST_FORMAT, MANIFEST_VERSION = "rinscov-report-manifest", 2
 RESULT_KEYS = frozenset(("version", "created", "stage_seconds", "equations", "quadrature", "numeric_checks",
                          "linear", "budgets", "reproduction", "sensitivity", "truth", "linear_at_truth",
-                         "monte_carlo", "beyond", "ship", "aided", "settings", "compute_seconds"))
+                         "monte_carlo", "beyond", "ship", "aided", "tolerances", "settings",
+                         "compute_seconds"))
 
 
 def _cache_types() -> dict[str, type[Any]]:
@@ -503,6 +504,9 @@ def _compute(stage: Callable[[str], object], runs: "ShipRuns | None") -> dict[st
     timing["ship"] = time.perf_counter() - t0
     res["aided"] = _aided()
     timing["aided"] = time.perf_counter() - t0
+    from . import tolerances
+    res["tolerances"] = tolerances.compute()
+    timing["tolerances"] = time.perf_counter() - t0
     stage("truth simulation")
     res["settings"] = {k: _settings_of(sc) for k, sc in scenarios.items()}
     res["compute_seconds"] = time.perf_counter() - t0
@@ -1133,6 +1137,21 @@ def render(res: Mapping[str, Any], directory: str,
                         f"{rc['heading_arcsec']:.1e} arcsec in heading over 72 h: at rest on the joint scheme the "
                         "navigation uses stopped-IMU data only.")
         sections.append(Section("The real filter against the analysis", sec2))
+    if res.get("tolerances"):
+        from . import tolerances
+        TT = res["tolerances"]
+        cols, rows = tolerances.table(TT)
+        sections.append(Section("Tolerances of the joint scheme: the IMU-to-IMU mounting", [
+            "At every fusion switch the navigation carries its attitude from one IMU into the other through "
+            "the calibrated mounting between the two turntables: an error mu of IMU 2's mounting is an attitude "
+            "error mu taken on and off at every switch (docs/error_model.md, mounting errors).",
+            Table("tolerances", f"72 h horizontal 1-sigma (n mile) of the joint scheme against IMU 2's mounting "
+                  f"error e per axis (1-sigma), per fusion policy; one 6-position RINS: "
+                  f"{TT['single_sigma_nmi']:.2f} n mile", cols, rows,
+                  note="paper_joint.toml with its IMU errors as 1-sigma and [mounting] imu2 = [e, e, e] as "
+                       "1-sigma (IMU 1 defines b); the single RINS is paper_6pos_imu1.toml. The last two "
+                       "columns by bisection to 0.1 arcsec."),
+            tolerances.text(TT)]))
     sections.append(Section("Settings, versions and seeds", [
         T["settings"],
         f"rinscov {res['version']}, Python {platform.python_version()}, numpy {np.__version__}; computed "
