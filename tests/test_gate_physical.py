@@ -13,12 +13,13 @@ the IMU's value.
 import numpy as np
 import pytest
 
-from conftest import model
 from rinscov import gate
 from rinscov.cli.main import main
 from rinscov.earth import DEG, DEG_PER_H
 from rinscov.imu import ImuErrors, SensorErrors
 from rinscov.io import load
+
+from conftest import model
 
 T1, T2, RATE = 100.0, 60.0, 10.0           # s, s, deg/s: each half turn 18 s
 

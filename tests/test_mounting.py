@@ -14,7 +14,6 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from conftest import model
 from rinscov.earth import ARCSEC
 from rinscov.imu import ImuErrors
 from rinscov.io.scenariofiles import load_scenario
@@ -23,6 +22,8 @@ from rinscov.linear.errormodel import ErrorModel
 from rinscov.linear.propagate import propagate_scenario
 from rinscov.scenario import Scenario, ScenarioError
 from rinscov.simulation import truth_of_scenario
+
+from conftest import model
 
 MU2 = (10 * ARCSEC, -5 * ARCSEC, 20 * ARCSEC)
 

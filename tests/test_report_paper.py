@@ -118,8 +118,6 @@ def test_committed_report_holds_the_mounting_tolerances():
     """reports/paper as committed: the joint scheme's 72 h 1-sigma grows with
     IMU 2's mounting error in every policy, and at each policy's bisected
     limit it equals the single RINS's (recomputed here, to 0.5 %)."""
-    from dataclasses import replace as _replace
-
     from rinscov.earth import ARCSEC
     from rinscov.report import tolerances
     tab = json.load(open(os.path.join(ROOT, "reports", "paper", "tables", "tolerances.json")))
@@ -130,7 +128,6 @@ def test_committed_report_holds_the_mounting_tolerances():
         vals = r[1:1 + len(tolerances.ERRORS_ARCSEC)]
         assert all(b >= a for a, b in zip(vals, vals[1:])), r
         assert tolerances._sigma(joint, r[0], r[-1] * ARCSEC) == pytest.approx(single, rel=5e-3)
-    assert _replace is not None
 
 
 def test_markdown_holds_every_table(report):
