@@ -153,6 +153,7 @@ def physical_rows(obj: Scheme | JointSchedule, claims: Sequence["modulation.Clai
     imus : one ImuErrors per IMU of a schedule, or one for all
     lat : rad
     position : also compute the 72 h position error (a propagation per claim)
+    subject_prefix : put in front of each row's subject (a schedule's member schemes)
     """
     canc = obj.cancels
     period = obj.period

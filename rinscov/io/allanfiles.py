@@ -113,7 +113,7 @@ def read(path: str | os.PathLike[str], rate: float | None = None) -> AllanData:
                 # from one record the independent clusters go as 1 / tau (the weights are relative)
                 curves[sensor] = (t, d, t[-1] / t)
             else:
-                out = [allan_deviation(cols3[:, k], cast_rate(rate)) for k in range(3)]
+                out = [allan_deviation(cols3[:, k], _rate(rate)) for k in range(3)]
                 curves[sensor] = (out[0][0], np.stack([o[1] for o in out], axis=1), out[0][2])
         except AllanError as exc:
             raise AllanFileError(f"{p}: {sensor}: {exc.message}") from None
@@ -121,11 +121,12 @@ def read(path: str | os.PathLike[str], rate: float | None = None) -> AllanData:
         raise AllanFileError(f"{p}: no gyro_x/y/z or accel_x/y/z column")
     n = len(data)
     src = (f"{n} Allan deviation points, tau {data[0, 0]:g} to {data[-1, 0]:g} s" if table
-           else f"{n} samples at {rate:g} Hz ({n / cast_rate(rate):g} s)")
+           else f"{n} samples at {rate:g} Hz ({n / _rate(rate):g} s)")
     return AllanData(p, curves, src)
 
 
-def cast_rate(rate: float | None) -> float:
+def _rate(rate: float | None) -> float:
+    """The sample rate as a positive float, Hz, or an error."""
     if rate is None or not (rate > 0 and math.isfinite(rate)):
         raise AllanFileError(f"the sample rate must be a positive number of Hz, got {rate!r}")
     return float(rate)

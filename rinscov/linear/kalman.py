@@ -379,7 +379,14 @@ def reset_gain(model: ErrorModel, H: FloatArray, t: float) -> FloatArray:
     also moves the computed local frame, so that psi, the attitude error
     against that frame, changes by ``-M dr_hat`` and dv by ``-[v x] M dr_hat``
     (``phi = psi + M dr`` and the stored attitude and velocity stay as they
-    are; :meth:`ErrorModel.psi_to_phi`)."""
+    are; :meth:`ErrorModel.psi_to_phi`).
+
+    Parameters
+    ----------
+    model : ErrorModel, whose formulation and geometry the gain is for
+    H : (m, N) measurement matrix
+    t : float, s, the update time (the psi-form terms depend on the latitude)
+    """
     K = cast(FloatArray, np.linalg.solve(H @ H.T, H).T)
     if model.formulation == "psi":
         M = model.dtheta_matrix(t)

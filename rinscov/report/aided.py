@@ -141,13 +141,13 @@ def _marine(n: int) -> list[dict[str, Any]]:
     out = []
     for i, (name, hours, interval) in enumerate(MARINE):
         sc = cast("Scenario", load(os.path.join(str(builtin.models_dir()), "scenarios", name + ".toml")))
+        aid = sc.aiding
+        assert aid is not None
+        if interval is not None:            # the interval first: the shortened run must hold an update
+            sc = replace(sc, aiding=replace(aid, measurements=(replace(aid.measurements[0], interval=interval),)))
         sc = with_duration(sc, hours * HOUR)
         aid = sc.aiding
         assert aid is not None
-        if interval is not None:
-            sc = replace(sc, aiding=replace(aid, measurements=(replace(aid.measurements[0], interval=interval),)))
-            aid = sc.aiding
-            assert aid is not None
         cfg = config_from_scenario(sc, sample_rate=MARINE_RATE_HZ, seed=0, output_interval=OUTPUT_S)
         mc = monte_carlo_aided(sc, cfg, n, seed=SEED + 10 + i)
         own = {s: (mc.P_prior if s == "prior" else mc.P_post)[0][:, 6:8, 6:8] for s in ("prior", "post")}
