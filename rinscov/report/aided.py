@@ -148,7 +148,8 @@ def _marine(n: int) -> list[dict[str, Any]]:
         sc = with_duration(sc, hours * HOUR)
         aid = sc.aiding
         assert aid is not None
-        cfg = config_from_scenario(sc, sample_rate=MARINE_RATE_HZ, seed=0, output_interval=OUTPUT_S)
+        cfg = config_from_scenario(sc, sample_rate=MARINE_RATE_HZ, seed=0,
+                                   output_interval=min(OUTPUT_S, hours * HOUR))
         mc = monte_carlo_aided(sc, cfg, n, seed=SEED + 10 + i)
         own = {s: (mc.P_prior if s == "prior" else mc.P_post)[0][:, 6:8, 6:8] for s in ("prior", "post")}
         rms = {s: mc.horizontal_rms(s) for s in ("prior", "post")}
