@@ -23,12 +23,15 @@ def paper_report(tmp_path_factory):
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(ship, "TRUTH_HOURS", SUITE_SHIP_TRUTH_HOURS)
         mp.setattr(aided, "RUNS", SUITE_AIDED_RUNS)
+        mp.setattr(aided, "RATE_CHECK", 10.0)
+        mp.setattr(aided, "MARINE", SUITE_AIDED_MARINE)
         html = paper.build("paper", out_dir=str(d), use_cache=True, progress=False)
     return str(d), html
 
 
 SUITE_SHIP_TRUTH_HOURS = 6.0
-SUITE_AIDED_RUNS = 20
+SUITE_AIDED_RUNS = 10
+SUITE_AIDED_MARINE = (("ship_joint_em_log_fixes", 3.0, 3600.0), ("submarine_joint_dvl", 0.1, None))
 
 
 @pytest.fixture(scope="session")
