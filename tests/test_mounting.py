@@ -116,3 +116,17 @@ def test_mounting_files_and_their_errors(tmp_path, capsys):
     assert "a mounting error needs a joint schedule" in capsys.readouterr().err
     with pytest.raises(ScenarioError, match="joint schedule"):
         Scenario("s", imus=(ImuErrors("a"),), mounting=((1e-5, 0.0, 0.0),))
+
+
+def test_the_1_sigma_square_is_quadratic_in_the_mounting_sigma():
+    """The mounting states are independent of sigma e: P(e) = P(0) + e^2 P_1,
+    so the tolerance section's closed form for the alignment that reaches a
+    level holds: sigma at 10 arcsec from sigma at 0 and 60 arcsec (to 1e-9),
+    and a propagation at the alignment it gives for a level returns that level."""
+    from rinscov.report import tolerances
+    joint = tolerances._load(tolerances.JOINT)
+    s0, s10, s60 = (tolerances._sigma(joint, "paper", e * ARCSEC) for e in (0.0, 10.0, 60.0))
+    assert s10 == pytest.approx(np.sqrt(s0 ** 2 + (10.0 / 60.0) ** 2 * (s60 ** 2 - s0 ** 2)), rel=1e-9)
+    e = tolerances.alignment_for(2.0, s0, s60, 60.0)
+    assert tolerances._sigma(joint, "paper", e * ARCSEC) == pytest.approx(2.0, rel=1e-9)
+    assert tolerances.alignment_for(0.5 * s0, s0, s60, 60.0) is None

@@ -1150,7 +1150,7 @@ def render(res: Mapping[str, Any], directory: str,
                   f"{TT['single_sigma_nmi']:.2f} n mile", cols, rows,
                   note="paper_joint.toml with its IMU errors as 1-sigma and [mounting] imu2 = [e, e, e] as "
                        "1-sigma (IMU 1 defines b); the single RINS is paper_6pos_imu1.toml. The last two "
-                       "columns by bisection to 0.1 arcsec."),
+                       "columns exactly: the 1-sigma's square is quadratic in e (docs/error_model.md)."),
             tolerances.text(TT)]))
     sections.append(Section("Settings, versions and seeds", [
         T["settings"],

@@ -7,12 +7,17 @@ as 1-sigma (:attr:`rinscov.scenario.Scenario.mounting`): the 72 h
 horizontal 1-sigma of the linear model per fusion policy, against the
 single 6-position RINS (``paper_6pos_imu1.toml``); and per policy the
 alignment at which the joint scheme is 10 % worse than with perfect
-mounting, and the one at which it loses its advantage over the single RINS
-(bisection on ``e`` to 0.1 arcsec; the 1-sigma grows monotonically with
-``e``).
+mounting, and the one at which it loses its advantage over the single RINS.
+
+The mounting errors are independent states of sigma ``e``, so the
+covariance is ``P(e) = P(0) + e^2 P_1`` exactly (linear propagation) and the
+horizontal variance ``sigma^2(e) = sigma^2(0) + e^2 m``: the alignment at
+which the 1-sigma reaches a level ``s`` is ``e = sqrt((s^2 - sigma^2(0)) /
+m)``, with ``m`` from one more propagation (:func:`alignment_for`; the
+tests check it against a propagation at that alignment).
 """
 import os
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import replace
 from typing import TYPE_CHECKING, Any, cast
 
@@ -42,14 +47,16 @@ def _sigma(sc: "Scenario", policy: str, e: float) -> float:
     return float(cast(Any, r.horizontal_sigma)[-1]) / NMI
 
 
-def _bisect(f: Callable[[float], float], level: float, lo: float, hi: float, tol: float = 0.1 * ARCSEC) -> float | None:
-    """The smallest ``e`` in [lo, hi] with ``f(e) >= level`` (f increasing), or None."""
-    if f(hi) < level:
+def alignment_for(level: float, sigma0: float, sigma_ref: float, e_ref: float) -> float | None:
+    """The mounting error (same unit as ``e_ref``) at which the horizontal
+    1-sigma reaches ``level``, from the 1-sigma ``sigma0`` without it and
+    ``sigma_ref`` with ``e_ref`` (``sigma^2 = sigma0^2 + (e / e_ref)^2
+    (sigma_ref^2 - sigma0^2)``); None when the mounting error does not raise
+    it or the level is below ``sigma0``."""
+    m = sigma_ref ** 2 - sigma0 ** 2
+    if not m > 0 or level < sigma0:
         return None
-    while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if f(mid) < level else (lo, mid)
-    return 0.5 * (lo + hi)
+    return float(e_ref * np.sqrt((level ** 2 - sigma0 ** 2) / m))
 
 
 def compute() -> dict[str, Any]:
@@ -62,12 +69,9 @@ def compute() -> dict[str, Any]:
     for pol in POLICIES:
         vals = [_sigma(joint, pol, e * ARCSEC) for e in ERRORS_ARCSEC]
         rows.append([pol] + vals)
-        def f(e: float, pol: str = pol) -> float:
-            return _sigma(joint, pol, e)
-        e10 = _bisect(f, 1.1 * vals[0], 0.0, 3600.0 * ARCSEC)
-        eq = _bisect(f, s1, 0.0, 3600.0 * ARCSEC)
-        limits[pol] = {"ten_percent_arcsec": None if e10 is None else e10 / ARCSEC,
-                       "loses_advantage_arcsec": None if eq is None else eq / ARCSEC}
+        e_ref = ERRORS_ARCSEC[-1]
+        limits[pol] = {"ten_percent_arcsec": alignment_for(1.1 * vals[0], vals[0], vals[-1], e_ref),
+                       "loses_advantage_arcsec": alignment_for(s1, vals[0], vals[-1], e_ref)}
     return {"errors_arcsec": list(ERRORS_ARCSEC), "rows": rows, "single_sigma_nmi": s1, "limits": limits,
             "hours": HOURS}
 
@@ -75,7 +79,7 @@ def compute() -> dict[str, Any]:
 def table(T: Mapping[str, Any]) -> tuple[list[str], list[list[object]]]:
     """Columns and rows of the section's table."""
     cols = ["fusion policy"] + [f"e = {e:g} arcsec" for e in T["errors_arcsec"]] + [
-        "e for +10 % (arcsec)", "e at which one RINS is as good (arcsec)"]
+        "e for +10 % (arcsec)", "e at which one RINS is as good (arcsec)"]    # sigma^2 is quadratic in e
     rows = []
     for r in T["rows"]:
         lim = T["limits"][r[0]]
