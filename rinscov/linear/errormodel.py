@@ -695,23 +695,19 @@ class ErrorModel:
                 gm = lay[sensor + "_gm"]
                 if gm is not None:
                     out[:, rows, gm.start - nn:gm.stop - nn] = sign * wk * C_np[k]
-        if self.lever_layout and constants:
+        if (self.lever_layout or self.mount_layout) and constants:
             tt = np.atleast_1d(np.asarray(t, dtype=float))
             C_nb = self._vehicle_C_nb(tt)
-            w_ie, w_en, _ = self.trajectory.rates(tt)
+            w_ie, w_en, f_n = self.trajectory.rates(tt)
             w_nb = np.zeros((len(tt), 3)) if self.vehicle.static else self.vehicle.attitude(tt)[1]
             w_ib_b = _tmul(C_nb, w_ie + w_en) + w_nb
+        if self.lever_layout and constants:
             CL = C_nb @ self._lever_matrix(tt, C_nb, w_ib_b, w_nb)     # uncompensated f at l, resolved in n
             for k, sl in enumerate(self.lever_layout):
                 out[:, DV, sl.start - nn:sl.stop - nn] = w[:, k][:, None, None] * CL
         if self.mount_layout and constants:
             # IMU k's data resolved with the nominal mounting: d omega_b = [omega_ib_b x] mu_k,
             # d f_b = [f_b x] mu_k while it is used (docs/error_model.md, "mounting errors")
-            tt = np.atleast_1d(np.asarray(t, dtype=float))
-            C_nb = self._vehicle_C_nb(tt)
-            w_ie, w_en, f_n = self.trajectory.rates(tt)
-            w_nb = np.zeros((len(tt), 3)) if self.vehicle.static else self.vehicle.attitude(tt)[1]
-            w_ib_b = _tmul(C_nb, w_ie + w_en) + w_nb
             G = -np.matmul(C_nb, skew(w_ib_b))
             A = np.matmul(C_nb, skew(_tmul(C_nb, f_n)))
             for k, sl in enumerate(self.mount_layout):
