@@ -81,13 +81,27 @@ _SIMPLE = [("deg/h", "rate"), ("deg/sqrt(h)", "arw"), ("deg/h/sqrt(h)", "rrw"), 
            ("deg/s**2", "angular_accel"), ("min", "time"), ("h", "time"), ("ppm", "ratio"), ("%", "ratio")]
 
 
-@settings(max_examples=300, deadline=None)
+ROUNDING = 8 * 2.0 ** -53
+"""Both sides multiply the number by up to three unit factors, each a
+rounded product or quotient (``ug/sqrt(h)``: 1e-6 x 9.80665 / 60), in their
+own order: up to four roundings each, so they may differ by eight half-ulps
+(with pint 0.22, the declared floor, 137.125 ug/sqrt(h) differs by about
+4.5e-16, just over the four half-ulps this test allowed before)."""
+
+
+@settings(max_examples=300, deadline=None, derandomize=True)
 @given(st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False), st.sampled_from(_SIMPLE))
 def test_generated_quantities_agree_with_pint(x, unit):
     text = f"{x!r} {unit[0]}"
     q = units._quick(units._normalise(text), unit[1])
     assert q is not None
-    assert q == pytest.approx(_pint(text), rel=4.5e-16, abs=1e-300)
+    assert q == pytest.approx(_pint(text), rel=ROUNDING, abs=1e-300)
+
+
+def test_the_case_that_found_the_rounding_bound():
+    text = "137.125 ug/sqrt(h)"
+    q = units._quick(units._normalise(text), "arw_accel")
+    assert q == pytest.approx(_pint(text), rel=ROUNDING, abs=0)
 
 
 @pytest.mark.parametrize("command", ["integrals", "check"])
