@@ -106,6 +106,7 @@ from .frames import dcm_from_euler_enu
 from .fusion import Policy, Selector, policy_names
 from .imu import ImuErrors
 from .schemes import FusionTable, JointSchedule, Scheme
+from .turntable import Turntable, TurntableError, TurntableShapes, shapes_of
 
 BOUNDS = {
     "height": (-11_000.0, 30_000.0, "m", "from the deepest ocean to the stratosphere"),
@@ -691,6 +692,7 @@ class Scenario:
     log: VelocityLog | None = None
     lever_arms: LeverArms = field(default_factory=LeverArms)
     mounting: tuple[tuple[float, float, float], ...] = ()
+    turntable: tuple[Turntable, ...] = ()
 
     def __post_init__(self) -> None:
         imus = tuple(self.imus) if not isinstance(self.imus, ImuErrors) else (self.imus,)
@@ -785,11 +787,48 @@ class Scenario:
                                 "the navigation runs in its own frame and a base misalignment only turns the "
                                 "reported attitude (a boresight offset), not the navigation", key="mounting")
         object.__setattr__(self, "mounting", tuple(mo))
+        self._check_turntable()
+
+    def _check_turntable(self) -> None:
+        tt = tuple(self.turntable)
+        if not all(isinstance(t, Turntable) for t in tt):
+            raise ScenarioError(f"scenario {self.name!r}: turntable errors must be Turntable objects", key="turntable")
+        if len(tt) > len(self.imus):
+            raise ScenarioError(f"scenario {self.name!r}: turntable errors are given for {len(tt)} IMUs but the "
+                                f"scenario has {len(self.imus)}", key=f"turntable.imu{len(tt)}")
+        if any(not t.is_zero for t in tt) and self.schedule is None:
+            raise ScenarioError(f"scenario {self.name!r}: turntable errors need a joint schedule: one IMU "
+                                "navigates in its own frame, where they only turn the reported attitude and "
+                                "change the modulation at second order (`rinscov check` reports that)",
+                                key="turntable")
+        object.__setattr__(self, "turntable", tt)
+        for k, t in enumerate(tt):
+            if not t.is_zero:
+                try:
+                    self.turntable_shapes(k)
+                except TurntableError as exc:
+                    axis = (exc.key or "").partition("_")[0]
+                    raise ScenarioError(f"scenario {self.name!r}: {exc.message}",
+                                        key=f"turntable.imu{k + 1}" + (f".{axis}" if axis else "")) from None
+
+    def turntable_shapes(self, k: int) -> "TurntableShapes | None":
+        """The turntable error shapes of IMU ``k`` (from 0) on its scheme, or
+        None without turntable errors."""
+        if k >= len(self.turntable) or self.turntable[k].is_zero or self.schedule is None:
+            return None
+        from .timeline import Timeline
+        scheme = self.schedule.schemes[k]
+        return shapes_of(scheme, self.turntable[k], Timeline(scheme).C0)
 
     @property
     def has_mounting(self) -> bool:
         """Whether some IMU has a mounting error."""
         return any(any(x != 0.0 for x in m) for m in self.mounting)
+
+    @property
+    def has_turntable(self) -> bool:
+        """Whether some IMU has turntable errors."""
+        return any(not t.is_zero for t in self.turntable)
 
     def mount_error(self, k: int) -> FloatArray:
         """The mounting error of IMU ``k`` (from 0), (3,) rad."""

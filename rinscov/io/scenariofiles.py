@@ -42,6 +42,15 @@ Layout (every quantity a string with its unit; unknown keys are errors)::
     velocity = "0.01 m/s"
     position = "10 m"
 
+    [mounting]             # joint schedules only: each IMU's base turned in b (the hand-over error)
+    imu2 = ["10 arcsec", "-5 arcsec", "20 arcsec"]
+
+    [turntable.imu2.z]     # joint schedules only: IMU 2's turntable axis z (x, y, z as in its scheme)
+    encoder_bias = "5 arcsec"         # the reading minus the true angle
+    encoder_scale = "2 ppm"           # per radian of the axis angle (must repeat per cycle)
+    encoder_harmonics = [[1, "3 arcsec", "-1 arcsec"]]   # [order, cos, sin] of the axis angle
+    tilt = ["5 arcsec", "0 arcsec"]   # the axis turned about the other two axes (xyz order)
+
     [aiding.position]      # optional Kalman aiding (rinscov.linear.kalman): position fixes
     sigma = "10 m"         # 1-sigma per axis (east, north)
     interval = "12 h"
@@ -134,6 +143,7 @@ from ..scenario import (
     VehicleMotion,
     VerticalChannel,
 )
+from ..turntable import AxisErrors, Turntable
 from .aidfiles import load_log
 from .modelfiles import load_imu, load_schedule, load_scheme
 from .tables import ModelFileError, at, build, check_keys, expect_kind, read_toml, reference, string
@@ -150,7 +160,8 @@ _AIDING = AIDING_KINDS + ("filter", "gate")
 _MEASUREMENT = ("sigma", "interval", "start", "end", "filter_sigma", "outages", "reset")
 _SIGMA_KIND = {"position": "length", "depth": "length", "zero_velocity": "speed", "velocity_log": "speed"}
 _FILTER = ("imu", "imus", "sigma_scale", "ignores", "initial")
-_TOP = ("scenario", "vehicle", "vertical", "initial", "aiding", "navigation", "aids", "mounting")
+_TOP = ("scenario", "vehicle", "vertical", "initial", "aiding", "navigation", "aids", "mounting", "turntable")
+_TURNTABLE = ("encoder_bias", "encoder_scale", "encoder_harmonics", "tilt")
 _NAVIGATION = ("horizontal", "azimuth", "phases", "internal", "external", "azimuth_loop")
 _PHASE = ("start", "horizontal", "azimuth")
 _DESIGNS = {"internal": (InternalNetwork, {"damping": "ratio", "lag_time": "time"}),
@@ -196,10 +207,62 @@ def _lever_arms(tab: object, n_imu: int, has_log: bool, where: str) -> LeverArms
 
 
 def _mounting_keys(path: str | os.PathLike[str], n_imu: int) -> dict[str, str]:
-    """Where a scenario's mounting errors come from in its file (for :func:`build`)."""
-    keys = {"mounting": f"{path}: mounting"}
-    keys.update({f"mounting.imu{k + 1}": f"{path}: mounting.imu{k + 1}" for k in range(n_imu)})
+    """Where a scenario's mounting and turntable errors come from in its file (for :func:`build`)."""
+    keys = {"mounting": f"{path}: mounting", "turntable": f"{path}: turntable"}
+    for k in range(n_imu):
+        keys[f"mounting.imu{k + 1}"] = f"{path}: mounting.imu{k + 1}"
+        keys[f"turntable.imu{k + 1}"] = f"{path}: turntable.imu{k + 1}"
+        keys.update({f"turntable.imu{k + 1}.{a}": f"{path}: turntable.imu{k + 1}.{a}" for a in "xyz"})
     return keys
+
+
+def _turntable(path: str | os.PathLike[str], tab: object, n_imu: int) -> tuple[Turntable, ...]:
+    """``[turntable.imuK.<axis>]`` -> one :class:`~rinscov.turntable.Turntable` per IMU."""
+    wt = f"{path}: turntable"
+    ikeys = tuple(f"imu{k + 1}" for k in range(n_imu))
+    if isinstance(tab, dict):
+        extra = [k for k in tab if k.startswith("imu") and k not in ikeys and k[3:].isdigit()]
+        if extra:
+            raise ModelFileError(f"{wt}.{extra[0]}: the scenario has {n_imu} IMUs ({', '.join(ikeys)})")
+    check_keys(tab, ikeys, wt)
+    assert isinstance(tab, dict)
+    out = []
+    for ik in ikeys:
+        sub = tab.get(ik, {})
+        wi = f"{wt}.{ik}"
+        check_keys(sub, ("x", "y", "z"), wi)
+        axes = {}
+        for a, spec in sub.items():
+            wa = f"{wi}.{a}"
+            check_keys(spec, _TURNTABLE, wa)
+            kw: dict[str, Any] = {}
+            for key in ("encoder_bias",):
+                if key in spec:
+                    kw[key] = at(parse, spec[key], "angle", f"{wa}.{key}")
+            if "encoder_scale" in spec:
+                kw["encoder_scale"] = at(parse, spec["encoder_scale"], "ratio", f"{wa}.encoder_scale")
+            if "tilt" in spec:
+                v = spec["tilt"]
+                if not isinstance(v, list) or len(v) != 2:
+                    raise ModelFileError(f"{wa}.tilt: expected 2 angles about the other two axes in xyz order, "
+                                         "such as [\"5 arcsec\", \"-3 arcsec\"]")
+                kw["tilt"] = tuple(at(parse, x, "angle", f"{wa}.tilt[{i}]") for i, x in enumerate(v))
+            if "encoder_harmonics" in spec:
+                hs = spec["encoder_harmonics"]
+                form = ("expected a list of [order, cos amplitude, sin amplitude] such as "
+                        "[[1, \"3 arcsec\", \"-1 arcsec\"], [2, \"1 arcsec\", \"0 arcsec\"]]")
+                if not isinstance(hs, list) or not all(isinstance(h, list) and len(h) == 3 for h in hs):
+                    raise ModelFileError(f"{wa}.encoder_harmonics: {form}")
+                rows = []
+                for i, h in enumerate(hs):
+                    if isinstance(h[0], bool) or not isinstance(h[0], int):
+                        raise ModelFileError(f"{wa}.encoder_harmonics[{i}]: the order must be an integer; {form}")
+                    amp = [at(parse, x, "angle", f"{wa}.encoder_harmonics[{i}][{j + 1}]") for j, x in enumerate(h[1:])]
+                    rows.append((h[0], float(amp[0]), float(amp[1])))
+                kw["encoder_harmonics"] = tuple(rows)
+            axes[a] = build(AxisErrors, kw, wa)
+        out.append(Turntable(axes))
+    return tuple(out)
 
 
 def load_scenario(path: str | os.PathLike[str], data: dict[str, Any] | None = None) -> Scenario:
@@ -274,6 +337,8 @@ def load_scenario(path: str | os.PathLike[str], data: dict[str, Any] | None = No
                                      "[\"10 arcsec\", \"-5 arcsec\", \"20 arcsec\"]")
             mo.append(tuple(at(parse_vector, v, "angle", f"{wm}.{k}")))
         kw["mounting"] = tuple(mo)
+    if "turntable" in data:
+        kw["turntable"] = _turntable(path, data["turntable"], len(imus))
     if "vertical" in data:
         wz = f"{path}: vertical"
         tab = data["vertical"]

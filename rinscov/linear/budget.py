@@ -71,7 +71,8 @@ def _kind_of(term: str) -> str:
     ``imu1.gyro_gm_x`` -> ``imu1.gyro_bias_instability``; ``log.mis_z`` ->
     ``log.misalignment``, ``log.bias_x`` -> ``log.bias``, ``log.current_E``
     -> ``log.current``; ``imu1.lever_y`` -> ``imu1.lever_arm``, ``log.lever_z``
-    -> ``log.lever_arm``; ``imu2.mount_z`` -> ``imu2.mounting``."""
+    -> ``log.lever_arm``; ``imu2.mount_z`` -> ``imu2.mounting``;
+    ``imu2.tt_z_c1`` -> ``imu2.encoder_z``, ``imu2.tt_z_tilt1`` -> ``imu2.axis_tilt_z``."""
     head, _, tail = term.partition(".")
     if head == "initial":
         return "initial." + _INITIAL_KIND[tail.split("_")[0]]
@@ -79,6 +80,8 @@ def _kind_of(term: str) -> str:
         base = tail.split("_")[0]
         return "log." + {"mis": "misalignment", "lever": "lever_arm"}.get(base, base)
     parts = tail.split("_")
+    if len(parts) == 3 and parts[0] == "tt":             # imu2.tt_z_s1 -> imu2.encoder_z
+        return f"{head}.{'axis_tilt' if parts[2].startswith('tilt') else 'encoder'}_{parts[1]}"
     if len(parts) == 2 and parts[0] == "lever":          # imu1.lever_x -> imu1.lever_arm
         return f"{head}.lever_arm"
     if len(parts) == 2 and parts[0] == "mount":          # imu2.mount_z -> imu2.mounting

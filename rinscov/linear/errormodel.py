@@ -134,6 +134,7 @@ from ..fusion import Selector
 from ..imu import OFF_DIAGONAL, PARAMETERS
 from ..scenario import Scenario
 from ..timeline import Timeline
+from ..turntable import TurntableShapes
 
 NAV_PSI = ("psi_E", "psi_N", "psi_U", "dv_E", "dv_N", "dv_U", "dr_E", "dr_N", "dr_U")
 NAV_PHI = ("phi_E", "phi_N", "phi_U", "dv_E", "dv_N", "dv_U", "dlat", "dlon", "dh")
@@ -377,6 +378,14 @@ class ErrorModel:
                 self.mount_layout.append(slice(len(names), len(names) + 3))
                 names += [f"imu{k + 1}.mount_{a}" for a in "xyz"]
             decay += [0.0] * (3 * sc.n_imu)
+        self.turntable_layout: list[tuple[int, slice, TurntableShapes]] = []
+        """Per IMU with turntable errors: (IMU index, slice of ``imu{k}.tt_{axis}_{parameter}``, shapes)."""
+        for k in range(sc.n_imu):
+            sh = sc.turntable_shapes(k)
+            if sh is not None:
+                self.turntable_layout.append((k, slice(len(names), len(names) + len(sh.names)), sh))
+                names += [f"imu{k + 1}.tt_{n}" for n in sh.names]
+                decay += [0.0] * len(sh.names)
         self.states = tuple(names)
         self.index = {n: i for i, n in enumerate(self.states)}
         self.n = len(self.states)
@@ -695,7 +704,7 @@ class ErrorModel:
                 gm = lay[sensor + "_gm"]
                 if gm is not None:
                     out[:, rows, gm.start - nn:gm.stop - nn] = sign * wk * C_np[k]
-        if (self.lever_layout or self.mount_layout) and constants:
+        if (self.lever_layout or self.mount_layout or self.turntable_layout) and constants:
             tt = np.atleast_1d(np.asarray(t, dtype=float))
             C_nb = self._vehicle_C_nb(tt)
             w_ie, w_en, f_n = self.trajectory.rates(tt)
@@ -714,6 +723,18 @@ class ErrorModel:
                 wk = w[:, k][:, None, None]
                 out[:, PSI, sl.start - nn:sl.stop - nn] = wk * G
                 out[:, DV, sl.start - nn:sl.stop - nn] = wk * A
+        if self.turntable_layout and constants:
+            # the turntable turns a stopped IMU by eps(t) = S(t) x: a mounting error that changes
+            # from stop to stop (docs/error_model.md, "turntable errors")
+            if not self.mount_layout:
+                G = -np.matmul(C_nb, skew(w_ib_b))
+                A = np.matmul(C_nb, skew(_tmul(C_nb, f_n)))
+            for k, sl, sh in self.turntable_layout:
+                tl = cast(Timeline, self.timelines[k])
+                S = sh.shapes(tl.segment_index(tt), tl.theta(tt))
+                wk = w[:, k][:, None, None]
+                out[:, PSI, sl.start - nn:sl.stop - nn] = wk * np.matmul(G, S)
+                out[:, DV, sl.start - nn:sl.stop - nn] = wk * np.matmul(A, S)
         if self.log is not None:
             self._log_inputs(np.atleast_1d(np.asarray(t, dtype=float)), out, constants)
         return self._finish_B(out)
@@ -862,6 +883,8 @@ class ErrorModel:
             x[self.lever_log] = self.lever_arms.error(None)
         for k, sl in enumerate(self.mount_layout):
             x[sl] = self.scenario.mount_error(k)
+        for _, sl, sh in self.turntable_layout:
+            x[sl] = sh.values
         if self.vertical.mode == "fixed":
             x[[5, 8]] = 0.0
         return x

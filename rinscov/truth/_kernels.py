@@ -1273,8 +1273,10 @@ def run(i0, n, fs, mode, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
     :func:`draw_bias_normals` and :func:`draw_white` for the order in which
     they are used.
 
-    Mounting errors (mode 1): ``mmu[m]`` (3,) rad is the rotation of IMU
-    ``m``'s base in b that the navigator does not know.  Its ideal increments
+    Mounting and turntable errors (mode 1): ``mmu[m, k]`` (3,) rad is the
+    rotation of IMU ``m`` in b that the navigator does not know while it is
+    in segment ``k`` of its scheme (its base's mounting error plus its
+    turntable's ``eps``, constant through a stop).  Its ideal increments
     are those of the true mounting, ``x_p_true = C_pb (I - [mu x]) C_bp x_p =
     x_p - (C_pb mu) x x_p`` (``C_bp`` at the sample's middle: exact for a
     stopped IMU, the only kind the fusion policies use; the ``|x|``
@@ -1298,7 +1300,9 @@ def run(i0, n, fs, mode, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
     P = sstart.shape[0]
     has_mu = np.zeros(n_imu, dtype=np.bool_)
     for m in range(n_imu):
-        has_mu[m] = mmu[m, 0] != 0.0 or mmu[m, 1] != 0.0 or mmu[m, 2] != 0.0
+        for k in range(mmu.shape[1]):
+            if mmu[m, k, 0] != 0.0 or mmu[m, k, 1] != 0.0 or mmu[m, k, 2] != 0.0:
+                has_mu[m] = True
     nph = int(dmp[5])
     has_log = lgp.shape[0] == LG_SIZE
     # lever arms: mode 0 compensates in p inside generate (ms[0, MS_LC:]), mode 1 here in b
@@ -1374,9 +1378,10 @@ def run(i0, n, fs, mode, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
                     th, _ = theta(m, tm, mst, ms, pc)
                     if has_mu[m]:
                         mount_cbp(m, th, mst, ms, mint, geo, Cmu)
-                        ux = Cmu[0, 0] * mmu[m, 0] + Cmu[1, 0] * mmu[m, 1] + Cmu[2, 0] * mmu[m, 2]
-                        uy = Cmu[0, 1] * mmu[m, 0] + Cmu[1, 1] * mmu[m, 1] + Cmu[2, 1] * mmu[m, 2]
-                        uz = Cmu[0, 2] * mmu[m, 0] + Cmu[1, 2] * mmu[m, 1] + Cmu[2, 2] * mmu[m, 2]
+                        mu = mmu[m, mst[m, 1]]
+                        ux = Cmu[0, 0] * mu[0] + Cmu[1, 0] * mu[1] + Cmu[2, 0] * mu[2]
+                        uy = Cmu[0, 1] * mu[0] + Cmu[1, 1] * mu[1] + Cmu[2, 1] * mu[2]
+                        uz = Cmu[0, 2] * mu[0] + Cmu[1, 2] * mu[1] + Cmu[2, 2] * mu[2]
                         for r in range(2):
                             cx, cy, cz = _cross(ux, uy, uz, res[r, 0], res[r, 1], res[r, 2])
                             res[r, 0] -= cx

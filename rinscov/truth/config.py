@@ -49,6 +49,7 @@ from ..fusion import Policy, Selector, WeightedPolicy
 from ..imu import ImuErrors
 from ..scenario import LeverArms, Scenario, ScenarioError, VehicleMotion
 from ..schemes import FusionTable, JointSchedule, Scheme
+from ..turntable import Turntable, shapes_of
 
 VERTICAL_MODES = ("fixed", "free", "damped")
 VERTICAL_ORDERS = (2, 3)
@@ -174,6 +175,10 @@ class TruthConfig:
         turntable base that the navigator does not know (``C_b base_true =
         (I + [mu x]) C_b base_nominal``): the IMU's data are generated for the
         true mounting and resolved into b with the nominal one; empty: none
+    turntable : tuple of rinscov.turntable.Turntable, per IMU of a joint run:
+        its turntable's errors; each stopped IMU's data are generated for the
+        true mount ``(I + [eps x]) C_bp`` and resolved with the nominal one,
+        with ``eps`` constant through each stop (:mod:`rinscov.turntable`)
     lever_offsets : tuple of (3,) m, survey errors of the lever arms of this
         run, one per IMU then one for the log, added to the true lever arms
         (the compensation keeps the surveyed values); empty: all zero
@@ -208,6 +213,7 @@ class TruthConfig:
     lever_arms: LeverArms = field(default_factory=LeverArms)
     lever_offsets: tuple[tuple[float, float, float], ...] = ()
     mounting: tuple[tuple[float, float, float], ...] = ()
+    turntable: tuple[Turntable, ...] = ()
 
     def __post_init__(self) -> None:
         imus = (self.imus,) if isinstance(self.imus, ImuErrors) else tuple(self.imus)
@@ -301,11 +307,30 @@ class TruthConfig:
         if any(any(v != 0.0 for v in m) for m in mo) and not isinstance(self.scheme, JointSchedule):
             raise TruthConfigError("a mounting error needs a joint schedule (one IMU navigates in its own frame)")
         object.__setattr__(self, "mounting", mo)
+        tt = tuple(self.turntable)
+        if not all(isinstance(t, Turntable) for t in tt) or len(tt) > len(imus):
+            raise TruthConfigError(f"turntable errors must be one Turntable per IMU ({len(imus)}), got {len(tt)}")
+        if any(not t.is_zero for t in tt) and not isinstance(self.scheme, JointSchedule):
+            raise TruthConfigError("turntable errors need a joint schedule (one IMU navigates in its own frame)")
+        object.__setattr__(self, "turntable", tt)
 
     # ------------------------------------------------------------ derived
     def mount_error(self, k: int) -> FloatArray:
         """The mounting error of IMU ``k`` (from 0), (3,) rad."""
         return np.array(self.mounting[k] if k < len(self.mounting) else (0.0, 0.0, 0.0))
+
+    def hand_over(self, k: int, n_segments: int) -> FloatArray:
+        """The rotation (``n_segments``, 3) rad in b that the navigator does not
+        know at each segment of IMU ``k``'s scheme: its mounting error plus its
+        turntable's ``eps`` (constant through a stop)."""
+        out = np.tile(self.mount_error(k), (n_segments, 1))
+        if k < len(self.turntable) and not self.turntable[k].is_zero:
+            from ..timeline import Timeline
+            scheme = cast(JointSchedule, self.scheme).schemes[k]
+            sh = shapes_of(scheme, self.turntable[k], Timeline(scheme).C0)
+            eps = sh.epsilon_segments()
+            out[:len(eps)] += eps
+        return out
 
     @property
     def kind(self) -> str:
@@ -414,7 +439,8 @@ class TruthConfig:
                   initial_position_error=tuple(init.position),
                   navigation=getattr(scenario, "navigation", Navigation()), log=getattr(scenario, "log", None),
                   lever_arms=getattr(scenario, "lever_arms", LeverArms()),
-                  mounting=tuple(getattr(scenario, "mounting", ())))
+                  mounting=tuple(getattr(scenario, "mounting", ())),
+                  turntable=tuple(getattr(scenario, "turntable", ())))
         kw.update(overrides)
         return cls(**kw)
 

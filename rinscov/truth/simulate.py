@@ -88,7 +88,8 @@ class TruthRun:
             self.sstart, self.sw, self.sper = np.zeros(1), np.ones((1, 1)), 1e300
             C_bp0 = mount_C_bp(self.mounts, self.mst, self.ms, 0, 0.0)
         self.selst = np.zeros(2, dtype=np.int64)
-        self.mmu = np.ascontiguousarray(np.stack([config.mount_error(k) for k in range(config.n_imu)]))
+        kmax = self.mounts.pc.shape[1]
+        self.mmu = np.ascontiguousarray(np.stack([config.hand_over(k, kmax) for k in range(config.n_imu)]))
         # vertical channel (mode, w0, zeta, loop order, k3), see _kernels.nav_step
         w0 = 1.0 / config.vertical_time_constant
         self.vch = np.array([float(VERTICAL_MODES.index(config.vertical)), w0, config.vertical_damping,
