@@ -161,8 +161,9 @@ class Turntable:
         return all(e.is_zero for e in self.axes.values())
 
     def parameters(self) -> list[tuple[str, float]]:
-        """``(name, value)`` over the axes: ``{axis}_{parameter}``, e.g. ``z_tilt1``."""
-        return [(f"{a}_{n}", v) for a, e in self.axes.items() for n, v in e.parameters()]
+        """``(name, value)`` of the non-zero parameters over the axes:
+        ``{axis}_{parameter}``, e.g. ``z_tilt1`` (a zero one is no error source)."""
+        return [(f"{a}_{n}", v) for a, e in self.axes.items() for n, v in e.parameters() if v != 0.0]
 
 
 def _other_axes(axis: str) -> tuple[FloatArray, FloatArray]:
