@@ -27,7 +27,9 @@ from .io.modelfiles import load_imu
 from .schemes import JointSchedule, Scheme
 
 if TYPE_CHECKING:
+    from .modulation.quadrature import Motion
     from .scenario import Scenario
+    from .timeline import Timeline
 
 UG = 1e-6 * G0
 
@@ -43,7 +45,9 @@ class GateRow:
     components times the IMU's value, over the period) and its tolerance;
     ``position``, the largest horizontal position error up to 72 h at rest
     that the term alone causes (m, the linear model), and its tolerance.
-    ``passed`` needs every tolerance given to hold."""
+    With a scenario's turntable errors (:func:`with_turntable`):
+    ``turntable_residual`` and ``turntable_equivalent``, the same with the
+    true mount motion.  ``passed`` needs every tolerance given to hold."""
     file: str
     subject: str
     mode: str
@@ -56,6 +60,8 @@ class GateRow:
     equivalent_tolerance: float | None = None
     position: float | None = None
     position_tolerance: float | None = None
+    turntable_residual: float | None = None
+    turntable_equivalent: float | None = None
 
 
 @dataclass
@@ -179,6 +185,73 @@ def physical_rows(obj: Scheme | JointSchedule, claims: Sequence["modulation.Clai
     return out
 
 
+def _claim_with_motion(tl: "Timeline", motion: "Motion", pieces: Sequence[tuple[float, float,
+                       float]], term: str, comps: Sequence[int], mode: str, lat: float) -> tuple[FloatArray, float]:
+    """(integral (3,), residual) of one claim over weighted ``pieces`` (a, b,
+    w) of ``tl`` with the true ``motion``, by quadrature."""
+    from .modulation.quadrature import quadrature_integrals_and_magnitudes
+    total = np.zeros(3)
+    absin: dict[modulation.InputKey, float] = {}
+    for a, b, w in pieces:
+        ints, ab = quadrature_integrals_and_magnitudes(tl, a, b, lat=lat, mode=mode, terms=(term,), motion=motion)
+        total += w * ints[term]
+        for key, v in ab.items():
+            absin[key] = absin.get(key, 0.0) + w * v
+    return total, modulation.residual(total, comps, absin, term)
+
+
+def with_turntable(rows: Sequence[GateRow], schedule: JointSchedule, sc: "Scenario",
+                   imus: Sequence[ImuErrors]) -> list[GateRow]:
+    """``rows`` of a scenario's joint ``schedule`` with each claim evaluated
+    again on the true mount motion of its turntable errors (adaptive
+    quadrature with ``C_bp_true = (I + [eps x]) C_bp``,
+    :meth:`rinscov.turntable.TurntableShapes.motion`).  A member scheme's
+    claim takes the worst of the IMUs that run it with turntable errors; a
+    fused-data claim its own IMU.  The file's drift / acceleration
+    tolerances apply to the equivalent with the true motion too."""
+    from dataclasses import replace as _replace
+
+    from .timeline import Timeline
+    canc = schedule.cancels
+    sels: dict[str, Selector] = {}
+    out = []
+    for r in rows:
+        term, comps = modulation.parse_claim(r.claim)
+        parts = r.subject.split(" / ")
+        if len(parts) == 3 and parts[1].startswith("IMU "):          # fused data of one IMU under a policy
+            k = int(parts[1][4:]) - 1
+            ks = [k] if sc.turntable_shapes(k) is not None else []
+            policy = parts[2]
+        else:                                                          # a member scheme's own claim
+            ks = [j for j, s in enumerate(schedule.schemes) if s.name == parts[-1]
+                  and sc.turntable_shapes(j) is not None]
+            policy = None
+        if not ks:
+            out.append(r)
+            continue
+        worst = (-1.0, np.zeros(3), 0)
+        for k in ks:
+            sh = sc.turntable_shapes(k)
+            assert sh is not None
+            if policy is None:
+                tl = Timeline(schedule.schemes[k])
+                pieces: list[tuple[float, float, float]] = [(0.0, tl.period, 1.0)]
+            else:
+                sel = sels.setdefault(policy, Selector(schedule, policy))
+                tl = sel.timelines[k]
+                pieces = [(a, b, float(w[k])) for a, b, w in sel.pieces if w[k] > 0.0]
+            integral, res = _claim_with_motion(tl, sh.motion(tl), pieces, term, comps, r.mode, sc.latitude)
+            if res > worst[0]:
+                worst = (res, integral, k)
+        res, integral, k = worst
+        imu = imus[k] if len(imus) > 1 else imus[0]
+        eq = float(np.linalg.norm(integral[list(comps)])) * abs(modulation.imu_value(imu, term)) / schedule.period
+        tol = canc.drift_tolerance if modulation.term_info(term).sensor == "gyro" else canc.accel_tolerance
+        out.append(_replace(r, turntable_residual=res, turntable_equivalent=eq,
+                            passed=r.passed and (tol is None or eq <= tol)))
+    return out
+
+
 def check_files(paths: Iterable[str], lat_deg: float = 45.0, imus: Sequence[ImuErrors] | None = None,
                 position: bool = True) -> GateReport:
     """Evaluate every file; returns a :class:`GateReport`.
@@ -205,9 +278,10 @@ def check_files(paths: Iterable[str], lat_deg: float = 45.0, imus: Sequence[ImuE
             obj = load(p)
             lat_here = rep.lat
             file_imus = imus
+            scen = None
             if kind_of(p) == "scenario":
                 # a scenario: its scheme or schedule, its IMUs (unless --imu) and its latitude
-                sc = cast("Scenario", obj)
+                sc = scen = cast("Scenario", obj)
                 rot = sc.schedule if sc.schedule is not None else sc.scheme
                 if rot is None:
                     raise ModelFileError(f"{p}: a strapdown scenario (no scheme) has nothing to cancel")
@@ -238,6 +312,8 @@ def check_files(paths: Iterable[str], lat_deg: float = 45.0, imus: Sequence[ImuE
                                           lat_here, position)
                 else:
                     rows += joint_claims(obj, lat_here, path=p)
+                if scen is not None and scen.has_turntable:
+                    rows = with_turntable(rows, obj, scen, cast(Sequence[ImuErrors], file_imus))
             else:
                 raise ModelFileError(f"{p}: 'check' takes scheme, schedule or scenario files, this is a "
                                      f"[{kind_of(p)}] file")
@@ -293,6 +369,14 @@ def to_text(rep: GateReport) -> str:
                          "-" if r.position is None else f"{r.position:.3g}",
                          "-" if r.position_tolerance is None else f"{r.position_tolerance:.3g}",
                          "ok" if r.passed else "FAIL"])
+    if any(r.turntable_residual is not None for r in rep.rows):
+        cols = cols[:-1] + ["with turntable [-]", "left over [deg/h or ug]", "result"]
+        for r, row in zip(rep.rows, rows):
+            k = 1.0 / DEG_PER_H if r.sensor == "gyro" else 1.0 / UG
+            unit = "deg/h" if r.sensor == "gyro" else "ug"
+            row[-1:] = (["-", "-"] if r.turntable_residual is None else
+                        [f"{r.turntable_residual:.3e}", f"{(r.turntable_equivalent or 0.0) * k:.3e} {unit}"]) + [
+                "ok" if r.passed else "FAIL"]
     out = [_fmt_table(cols, rows)] if rows else []
     n_fail = sum(not r.passed for r in rep.rows)
     for _f, msg in rep.errors:
@@ -306,6 +390,9 @@ def to_text(rep: GateReport) -> str:
         out.append("left over: the constant error the term leaves over one cycle with the IMU's value (uncancelled "
                    "cycle integral x value / period); 72 h position: the largest horizontal error up to 72 h at rest "
                    "of the linear model with that term alone; '-': no tolerance in the file's [cancels]")
+    if any(r.turntable_residual is not None for r in rep.rows):
+        out.append("with turntable: the same claim on the true mount motion of the scenario's [turntable] errors "
+                   "(adaptive quadrature); a member scheme's claim takes the worst IMU that runs it")
     return "\n".join(out)
 
 

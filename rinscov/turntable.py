@@ -44,16 +44,20 @@ changes the modulation only at second order; one the encoder does not read
 is an encoder error, modelled above.
 """
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from .checks import FloatArray
 from .errors import RinscovError
-from .frames import rotation
+from .frames import rotation, skew
 from .schemes import AXIS_NAMES, Rotate, Scheme, unit_axis
+
+if TYPE_CHECKING:
+    from .timeline import Timeline
 
 MAX_ANGLE = math.pi / 180.0
 """Largest turntable angle error, rad (1 deg: the model is first order in it)."""
@@ -261,6 +265,31 @@ class TurntableShapes:
             assert isinstance(s, Rotate)
             out[i] = _advance(self, int(k[i]), s.axis, float(self._theta0[k[i]]), float(phi[i]), out[i])
         return out
+
+
+    def motion(self, timeline: "Timeline", h: float = 1e-6) -> "Callable[[float], tuple[FloatArray, FloatArray]]":
+        """The true mount motion along ``timeline`` (this scheme, any lag):
+        ``t -> (C_bp_true (3, 3), omega_bp_p_true (3,))`` with ``C_bp_true = (I
+        + [eps x]) C_bp`` and, to first order, ``omega_bp_p_true = omega_bp_p +
+        C_pb d(eps)/dt`` (``d eps/dt`` by a central difference of ``h`` rad of
+        the segment's angle, exact to ``h^2``)."""
+        values = self.values
+
+        def at(t: float) -> tuple[FloatArray, FloatArray]:
+            k = timeline.segment_index(t)
+            phi = timeline.theta(t)
+            C = timeline.C_bp(t)
+            w = timeline.omega_bp_p(t)
+            eps = self.shapes(k, phi)[0] @ values
+            rate = float(np.linalg.norm(w))
+            deps = np.zeros(3)
+            if rate > 0.0:
+                s = self.scheme.segments[int(k[0])]
+                sgn = math.copysign(1.0, s.angle) if isinstance(s, Rotate) else 0.0
+                d = (self.shapes(k, phi + h)[0] - self.shapes(k, phi - h)[0]) @ values / (2.0 * h)
+                deps = d * sgn * rate           # d phi / dt = sign(angle) |omega_bp|
+            return C + skew(eps) @ C, w + C.T @ deps
+        return at
 
 
 def _advance(sh: "TurntableShapes | _Build", k: int, axis: str, th_s: float, d: float, eps: FloatArray) -> FloatArray:

@@ -240,3 +240,64 @@ def test_turntable_files_and_their_errors(tmp_path, capsys):
     p.write_text(single + '\n[turntable.imu1.z]\nencoder_bias = "1 arcsec"\n')
     assert main(["validate", str(p)]) == 2
     assert "turntable errors need a joint schedule" in capsys.readouterr().err
+
+
+def test_a_tilted_continuous_rotation_leaves_the_closed_form_bias_residual_by_quadrature():
+    """One full turn about z at constant rate with the axis tilted by t = (t1,
+    t2): ``eps = (I - R(theta)) t`` and the mean of the true-resolved x bias is
+    ``<(I + [eps x]) R e_x> = t x <R e_x> - <R (t x e_x)> = t2 z`` (the x
+    sensor turns in the tilted plane); the y bias gives ``-t1 z``.  The
+    adaptive quadrature of the gate, on the true motion, against that."""
+    from rinscov.modulation.quadrature import quadrature_integrals
+    from rinscov.schemes import Scheme
+    sc = Scheme("one turn", (Rotate("z", 2 * math.pi, math.radians(10.0)),))
+    tl = Timeline(sc)
+    t1, t2 = 7 * ARCSEC, -4 * ARCSEC
+    sh = shapes_of(sc, Turntable({"z": AxisErrors(tilt=(t1, t2))}), tl.C0)
+    ints = quadrature_integrals(tl, lat=0.5, mode="rest", terms=("gyro_bias_x", "gyro_bias_y"),
+                                motion=sh.motion(tl))
+    assert ints["gyro_bias_x"] / tl.period == pytest.approx([0.0, 0.0, t2], abs=1e-13)
+    assert ints["gyro_bias_y"] / tl.period == pytest.approx([0.0, 0.0, -t1], abs=1e-13)
+    # the true mount rate is about the tilted axis, u + t x u, constant in p (first order)
+    C, w = sh.motion(tl)(0.3 * tl.period)
+    assert w == pytest.approx(math.radians(10.0) * np.array([t2, -t1, 1.0]), rel=1e-9, abs=1e-18)
+
+
+def test_check_of_a_scenario_gives_the_closed_form_residuals_on_the_true_motion(tmp_path):
+    """``rinscov check SCENARIO`` with turntable errors on IMU 2.  Under the
+    paper policy IMU 2 is used for Ts at A (0 deg) and C (180 deg) and 3Ts/2
+    at B (90 deg) and D (-90 deg), 5 Ts per cycle.  Its z encoder error
+    ``e`` turns the stopped IMU by ``-e(theta) z``: the fused x-bias integral
+    gains ``sum w (-e z) x (C e_x) = Ts (1.5 (e(90) - e(-90)), e(180) - e(0),
+    0) = Ts (3 s1, -2 c1, 0)`` (the encoder bias cancels), the y bias ``Ts (2
+    c1, 3 s1, 0)``.  The tilt t turns it by ``(I - R(theta)) t``, which adds
+    ``(0, 0, 5 t2) Ts`` to the x bias and ``(0, 0, -5 t1) Ts`` to the y bias
+    (as for one full turn, previous test).  Residual: the norm over the 5 Ts
+    of data."""
+    from rinscov import gate
+    base = open(model("scenarios", "paper_joint.toml")).read().replace('"../', '"' + model("") + '/')
+    p = tmp_path / "tt.toml"
+    c1, s1, t1, t2 = 6.0, -4.0, 10.0, 5.0
+    p.write_text(base + f'\n[turntable.imu2.z]\nencoder_bias = "20 arcsec"\ntilt = ["{t1} arcsec", "{t2} arcsec"]\n'
+                 f'encoder_harmonics = [[1, "{c1} arcsec", "{s1} arcsec"]]\n')
+    rep = gate.check_files([str(p)], position=False)
+    mine = [r for r in rep.rows if r.turntable_residual is not None]
+    assert mine and all(" / IMU 1 / " not in r.subject for r in mine)
+    assert rep.passed
+    want = {"x": math.sqrt((3 * s1) ** 2 + (2 * c1) ** 2 + (5 * t2) ** 2) * ARCSEC / 5.0,
+            "y": math.sqrt((2 * c1) ** 2 + (3 * s1) ** 2 + (5 * t1) ** 2) * ARCSEC / 5.0}
+    for claim in ("gyro_bias_x", "gyro_bias_y", "accel_bias_x", "accel_bias_y"):
+        r = next(r for r in mine if r.subject.endswith("IMU 2 / paper") and r.claim == claim)
+        assert r.turntable_residual == pytest.approx(want[claim[-1]], rel=1e-9), claim
+    # a drift tolerance below what the turntable leaves fails the claim
+    tight = tmp_path / "tight.toml"
+    sched = open(model("schemes", "joint_six_position.toml")).read().replace(
+        '"six_position.toml"', '"' + model("schemes", "six_position.toml") + '"')
+    (tmp_path / "sched.toml").write_text(sched.replace("tolerance = 1e-9", 'tolerance = 1e-9\n'
+                                                       'drift_tolerance = "1e-9 deg/h"'))
+    raw = open(model("scenarios", "paper_joint.toml")).read().replace(
+        '"../schemes/joint_six_position.toml"', '"' + str(tmp_path / "sched.toml") + '"')
+    tight.write_text(raw.replace('"../', '"' + model("") + '/') + p.read_text()[len(base):])
+    rows = gate.check_files([str(tight)], position=False).rows
+    r = next(r for r in rows if r.subject.endswith("IMU 2 / paper") and r.claim == "gyro_bias_x")
+    assert r.turntable_equivalent > 1e-9 * math.radians(1.0) / 3600.0 and not r.passed

@@ -5,6 +5,7 @@ cross-check of every closed form.
 import math
 import warnings
 from collections.abc import Callable, Iterable, Sequence
+from typing import TypeAlias
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -44,8 +45,13 @@ def _unit_errors(t: Term) -> SensorErrors:
     return SensorErrors(misalignment=M)
 
 
+Motion: TypeAlias = Callable[[float], tuple[FloatArray, FloatArray]]
+"""``t -> (C_bp (3, 3), omega_bp_p (3,))``: a mount motion other than the timeline's nominal one."""
+
+
 def _quadrature(tl: Timeline, t_a: float, t_b: float, lat: float, C_nb: ArrayLike | None, mode: str,
-                terms: Iterable[str], epsrel: float = 1e-13) -> tuple[dict[str, FloatArray], dict[InputKey, float]]:
+                terms: Iterable[str], epsrel: float = 1e-13,
+                motion: Motion | None = None) -> tuple[dict[str, FloatArray], dict[InputKey, float]]:
     # scipy here, not at import: commands that never integrate by quadrature skip its 0.35 s
     from scipy.integrate import IntegrationWarning
     from scipy.optimize import brentq
@@ -60,8 +66,11 @@ def _quadrature(tl: Timeline, t_a: float, t_b: float, lat: float, C_nb: ArrayLik
     zero = np.zeros(3)
 
     def inputs(t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
-        C = tl.C_bp(t)
-        w = tl.omega_bp_p(t)
+        if motion is not None:
+            C, w = motion(t)
+        else:
+            C = tl.C_bp(t)
+            w = tl.omega_bp_p(t)
         xg = C.T @ v["gyro"] + (w if rate_on else zero)
         xa = C.T @ v["accel"]
         return C, xg, xa
@@ -98,8 +107,10 @@ def _quadrature(tl: Timeline, t_a: float, t_b: float, lat: float, C_nb: ArrayLik
     rate_max = max([s.profile[2] for s in segs if isinstance(s, Rotate)] + [0.0])
 
     def channel(t: float, i: int) -> float:
-        _, xg, xa = inputs(t)
-        return np.concatenate([xg, xa])[i]
+        # the nominal motion's input, as sampled below (the cuts are the nominal motion's)
+        C = tl.C_bp(t)
+        xg = C.T @ v["gyro"] + (tl.omega_bp_p(t) if rate_on else zero)
+        return float(np.concatenate([xg, C.T @ v["accel"]])[i])
 
     fine: list[tuple[float, float]] = []
     for lo, hi in zip(edges[:-1], edges[1:]):
@@ -167,7 +178,7 @@ def _quad_all(fine: Iterable[tuple[float, float]], evaluate: Callable[[float], t
 
 def quadrature_integrals(timeline: Timeline | Scheme, t_a: float | None = None, t_b: float | None = None,
                          lat: float = 0.0, C_nb: ArrayLike | None = None, mode: str = "rest",
-                         terms: Iterable[str] = TERMS) -> dict[str, FloatArray]:
+                         terms: Iterable[str] = TERMS, motion: Motion | None = None) -> dict[str, FloatArray]:
     """The integrals of :func:`term_integrals` by adaptive quadrature.
 
     Independent of the closed form: ``C_bp(t)`` and ``omega_bp_p(t)`` are
@@ -184,6 +195,10 @@ def quadrature_integrals(timeline: Timeline | Scheme, t_a: float | None = None, 
         ``timeline`` a Timeline or Scheme; ``t_a``, ``t_b`` s; ``lat`` rad;
         ``C_nb`` (3, 3) or None; ``mode`` one of ``"rest"``, ``"earth"``,
         ``"coupling"``; ``terms`` names from :data:`TERMS`.
+    motion : callable or None
+        The true mount motion ``t -> (C_bp, omega_bp_p)`` (e.g. with
+        turntable errors, :meth:`rinscov.turntable.TurntableShapes.motion`);
+        None: the timeline's.  The cuts stay the nominal motion's.
 
     Returns
     -------
@@ -191,7 +206,17 @@ def quadrature_integrals(timeline: Timeline | Scheme, t_a: float | None = None, 
     """
     tl = _as_timeline(timeline)
     t_a, t_b = _interval(tl, t_a, t_b)
-    return _quadrature(tl, t_a, t_b, lat, C_nb, mode, terms)[0]
+    return _quadrature(tl, t_a, t_b, lat, C_nb, mode, terms, motion=motion)[0]
+
+
+def quadrature_integrals_and_magnitudes(
+        timeline: Timeline | Scheme, t_a: float | None = None, t_b: float | None = None, lat: float = 0.0,
+        C_nb: ArrayLike | None = None, mode: str = "rest", terms: Iterable[str] = TERMS,
+        motion: Motion | None = None) -> tuple[dict[str, FloatArray], dict[InputKey, float]]:
+    """:func:`quadrature_integrals` and :func:`quadrature_input_magnitudes` in one pass."""
+    tl = _as_timeline(timeline)
+    t_a, t_b = _interval(tl, t_a, t_b)
+    return _quadrature(tl, t_a, t_b, lat, C_nb, mode, terms, motion=motion)
 
 
 def quadrature_input_magnitudes(timeline: Timeline | Scheme, t_a: float | None = None, t_b: float | None = None,
