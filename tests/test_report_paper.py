@@ -114,20 +114,36 @@ def test_committed_report_holds_the_real_filter_table():
         assert lo <= mean <= hi, r
 
 
-def test_committed_report_holds_the_mounting_tolerances():
+def test_committed_report_holds_the_mounting_and_turntable_tolerances():
     """reports/paper as committed: the joint scheme's 72 h 1-sigma grows with
-    IMU 2's mounting error in every policy, and at each policy's bisected
-    limit it equals the single RINS's (recomputed here, to 0.5 %)."""
+    IMU 2's mounting error in every policy, and at each policy's closed-form
+    limit it equals the single RINS's (recomputed here by a propagation, to
+    0.5 %: the title's rounding); likewise the encoder and tilt limits of
+    the turntable table; and the 72 h truth check holds its rule."""
+    from rinscov.design import design_fusion
     from rinscov.earth import ARCSEC
     from rinscov.report import tolerances
     tab = json.load(open(os.path.join(ROOT, "reports", "paper", "tables", "tolerances.json")))
-    assert [r[0] for r in tab["rows"]] == list(tolerances.POLICIES)
+    assert [r[0] for r in tab["rows"]] == list(tolerances.POLICIES) + [tolerances.OPTIMAL]
     single = float(re.search(r"one 6-position RINS: ([\d.]+) n mile", tab["title"]).group(1))
     joint = tolerances._load(tolerances.JOINT)
+    pol = {p: p for p in tolerances.POLICIES}
+    pol[tolerances.OPTIMAL] = design_fusion(joint.schedule, objective="noise", imus=joint.imus).policy
     for r in tab["rows"]:
         vals = r[1:1 + len(tolerances.ERRORS_ARCSEC)]
         assert all(b >= a for a, b in zip(vals, vals[1:])), r
-        assert tolerances._sigma(joint, r[0], r[-1] * ARCSEC) == pytest.approx(single, rel=5e-3)
+        assert tolerances._sigma(joint, pol[r[0]], r[-1] * ARCSEC) == pytest.approx(single, rel=5e-3)
+    tt = json.load(open(os.path.join(ROOT, "reports", "paper", "tables", "tolerances_turntable.json")))
+    for r in tt["rows"][:1] + tt["rows"][-1:]:
+        assert r[2] > r[1] and r[5] > r[1], r
+        for k, make in ((3, tolerances.encoder), (6, tolerances.tilt)):
+            if r[k] is not None:                        # None: beyond 1 deg
+                assert tolerances._sigma(joint, pol[r[0]], 0.0, make(r[k] * ARCSEC)) == pytest.approx(
+                    1.1 * r[1], rel=1e-6)
+        assert tolerances._sigma(joint, pol[r[0]], 0.0, tolerances.tilt(r[7] * ARCSEC)) == pytest.approx(
+            single, rel=5e-3)
+    page = open(os.path.join(ROOT, "reports", "paper", "report.md")).read()
+    assert "within the 1 % / 10 m / 0.05 arcsec rule" in page
 
 
 def test_markdown_holds_every_table(report):

@@ -1141,7 +1141,7 @@ def render(res: Mapping[str, Any], directory: str,
         from . import tolerances
         TT = res["tolerances"]
         cols, rows = tolerances.table(TT)
-        sections.append(Section("Tolerances of the joint scheme: the IMU-to-IMU mounting", [
+        sections.append(Section("Tolerances of the joint scheme: the IMU-to-IMU mounting and the turntables", [
             "At every fusion switch the navigation carries its attitude from one IMU into the other through "
             "the calibrated mounting between the two turntables: an error mu of IMU 2's mounting is an attitude "
             "error mu taken on and off at every switch (docs/error_model.md, mounting errors).",
@@ -1151,7 +1151,16 @@ def render(res: Mapping[str, Any], directory: str,
                   note="paper_joint.toml with its IMU errors as 1-sigma and [mounting] imu2 = [e, e, e] as "
                        "1-sigma (IMU 1 defines b); the single RINS is paper_6pos_imu1.toml. The last two "
                        "columns exactly: the 1-sigma's square is quadratic in e (docs/error_model.md)."),
-            tolerances.text(TT)]))
+            tolerances.text(TT),
+            "Each IMU's turntable is read by an encoder and turns about an axis that is not quite the nominal "
+            "one: a stopped IMU sits turned by eps(theta) the navigation does not know, a mounting error that "
+            "changes from stop to stop (docs/error_model.md, turntable errors).",
+            Table("tolerances_turntable", "72 h horizontal 1-sigma (n mile) of the joint scheme against the "
+                  "turntable errors of both IMUs, per fusion policy", *tolerances.turntable_table(TT),
+                  note="Encoder: [turntable.imuK.z] encoder_harmonics = [[1, e, e], [2, e, e]] on both IMUs, as "
+                       "1-sigma; tilt: tilt = [e, e]. Limits in closed form (the 1-sigma's square is quadratic "
+                       "in e); none beyond 1 deg, where the first-order model ends."),
+            tolerances.turntable_text(TT)]))
     sections.append(Section("Settings, versions and seeds", [
         T["settings"],
         f"rinscov {res['version']}, Python {platform.python_version()}, numpy {np.__version__}; computed "
