@@ -128,7 +128,7 @@ def compute(truth: bool = True) -> dict[str, Any]:
     r = propagate_scenario(single, times=[HOURS * 3600.0], keep_covariance=False)
     s1 = float(cast(Any, r.horizontal_sigma)[-1]) / NMI
     optimal = design_fusion(cast(Any, joint.schedule), objective="noise", imus=joint.imus).policy
-    policies: list[tuple[str, "Policy"]] = [(p, p) for p in POLICIES] + [(OPTIMAL, optimal)]
+    policies: list[tuple[str, Policy]] = [(p, p) for p in POLICIES] + [(OPTIMAL, optimal)]
     rows, limits, tt_rows = [], {}, []
     e_tt = TURNTABLE_REF_ARCSEC
     for label, pol in policies:
