@@ -189,7 +189,7 @@ def _check_model(model: ErrorModel, aiding: Aiding) -> None:
     if model.n_nav != 9:
         raise ClosedLoopError("the truth filter cannot reset damping-loop states yet (the scenario's "
                               "navigation damps a loop); 'rinscov kalman' analyses it")
-    odd = [s for s in model.states[9:] if ".lever_" in s or ".mount_" in s or ".tt_" in s]
+    odd = [s for s in model.states[9:] if any(m in s for m in (".lever_", ".mount_", ".tt_", "_g_", "_k2_", "_temp_"))]
     if odd:
         raise ClosedLoopError(f"the truth filter cannot reset the state {odd[0]!r} yet; "
                               "'rinscov kalman' analyses it")

@@ -54,6 +54,14 @@ class SensorErrors:
     correlation_time : float, s, of that Gauss-Markov process.
     random_walk : (3,) rate random walk (gyro, rad/s/sqrt(s)) or
         acceleration random walk (m/s^2/sqrt(s)).
+    g_sensitivity : (3, 3) gyros only: the g-sensitive bias, rad/s per
+        m/s^2; element ``(i, j)`` couples the specific force along j into
+        gyro i (``d omega_p += G f_p``).
+    k2 : (3,) accelerometers only: the second-order coefficient, per m/s^2
+        (``d f_i += k2_i f_i^2``).
+    bias_per_kelvin : (3,) the bias' change per kelvin of the IMU's
+        temperature above its calibration temperature (same unit as ``bias``
+        per K), driven by the scenario's temperature profile.
     """
     bias: FloatArray = field(default_factory=lambda: np.zeros(3))
     white: FloatArray = field(default_factory=lambda: np.zeros(3))
@@ -63,11 +71,19 @@ class SensorErrors:
     bias_instability: FloatArray = field(default_factory=lambda: np.zeros(3))
     correlation_time: float = 3600.0
     random_walk: FloatArray = field(default_factory=lambda: np.zeros(3))
+    g_sensitivity: FloatArray = field(default_factory=lambda: np.zeros((3, 3)))
+    k2: FloatArray = field(default_factory=lambda: np.zeros(3))
+    bias_per_kelvin: FloatArray = field(default_factory=lambda: np.zeros(3))
 
     def __post_init__(self) -> None:
-        for name in ("bias", "white", "scale", "asym", "bias_instability", "random_walk"):
+        for name in ("bias", "white", "scale", "asym", "bias_instability", "random_walk", "k2", "bias_per_kelvin"):
             object.__setattr__(self, name, vector3(getattr(self, name), name, ImuError))
         object.__setattr__(self, "misalignment", _mis(self.misalignment, "misalignment"))
+        g = np.array(self.g_sensitivity, dtype=float)
+        if g.shape != (3, 3) or not np.all(np.isfinite(g)):
+            raise ImuError(f"g_sensitivity must be a finite 3x3 matrix, got shape {g.shape}")
+        g.setflags(write=False)
+        object.__setattr__(self, "g_sensitivity", g)
         if np.any(self.white < 0) or np.any(self.bias_instability < 0) or np.any(self.random_walk < 0):
             raise ImuError("noise densities and sigmas must not be negative")
         if not self.correlation_time > 0:
@@ -92,7 +108,13 @@ class SensorErrors:
                        scale=self.scale * factor, asym=self.asym * factor,
                        misalignment=self.misalignment * factor,
                        bias_instability=self.bias_instability * factor,
-                       random_walk=self.random_walk * factor)
+                       random_walk=self.random_walk * factor, g_sensitivity=self.g_sensitivity * factor,
+                       k2=self.k2 * factor, bias_per_kelvin=self.bias_per_kelvin * factor)
+
+    @property
+    def has_higher_order(self) -> bool:
+        """Whether a g-sensitive, second-order or temperature term is given."""
+        return bool(np.any(self.g_sensitivity) or np.any(self.k2) or np.any(self.bias_per_kelvin))
 
 
 PARAMETERS = ("bias_x", "bias_y", "bias_z", "scale_x", "scale_y", "scale_z",
@@ -117,6 +139,12 @@ class ImuErrors:
     gyro: SensorErrors = field(default_factory=SensorErrors)
     accel: SensorErrors = field(default_factory=SensorErrors)
     notes: str = ""
+
+    def __post_init__(self) -> None:
+        if np.any(self.accel.g_sensitivity):
+            raise ImuError(f"IMU {self.name!r}: a g-sensitivity belongs to the gyros, not the accelerometers")
+        if np.any(self.gyro.k2):
+            raise ImuError(f"IMU {self.name!r}: a second-order (k2) coefficient belongs to the accelerometers")
 
     def scaled(self, factor: float) -> "ImuErrors":
         return replace(self, gyro=self.gyro.scaled(factor), accel=self.accel.scaled(factor))

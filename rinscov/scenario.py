@@ -618,6 +618,61 @@ class Aiding:
                                 f"got {g!r}", key="gate")
 
 
+@dataclass(frozen=True)
+class Temperature:
+    """The IMUs' temperature above their calibration temperature, K:
+
+        dT(t) = warmup_kelvin exp(-t / warmup_time) + cycle_kelvin sin(2 pi t / cycle_period + cycle_phase)
+
+    (a warm-up that settles, and a daily cycle), the drive of each sensor's
+    ``bias_per_kelvin``.
+
+    Parameters
+    ----------
+    warmup_kelvin : float, K, at t = 0
+    warmup_time : float, s, the warm-up's time constant (> 0)
+    cycle_kelvin : float, K, amplitude of the cycle
+    cycle_period : float, s (> 0)
+    cycle_phase : float, rad
+    """
+    warmup_kelvin: float = 0.0
+    warmup_time: float = 3600.0
+    cycle_kelvin: float = 0.0
+    cycle_period: float = 86400.0
+    cycle_phase: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("warmup_kelvin", "warmup_time", "cycle_kelvin", "cycle_period", "cycle_phase"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ScenarioError(f"temperature {name} must be a finite number, got {v!r}", key=name)
+            object.__setattr__(self, name, float(v))
+        for name in ("warmup_time", "cycle_period"):
+            if not getattr(self, name) > 0.0:
+                raise ScenarioError(f"temperature {name} must be positive", key=name)
+        if max(abs(self.warmup_kelvin), abs(self.cycle_kelvin)) > MAX_KELVIN:
+            raise ScenarioError(f"a temperature excursion above {MAX_KELVIN:g} K is outside any IMU's "
+                                "calibrated range", key="warmup_kelvin")
+
+    @property
+    def is_zero(self) -> bool:
+        return self.warmup_kelvin == 0.0 and self.cycle_kelvin == 0.0
+
+    def delta(self, t: ArrayLike) -> FloatArray:
+        """``dT(t)``, K, at times ``t`` (s)."""
+        t = np.asarray(t, dtype=float)
+        return np.asarray(self.warmup_kelvin * np.exp(-t / self.warmup_time)
+                          + self.cycle_kelvin * np.sin(2.0 * math.pi * t / self.cycle_period + self.cycle_phase))
+
+    def params(self) -> FloatArray:
+        """``[warmup_kelvin, warmup_time, cycle_kelvin, cycle_period, cycle_phase]`` (for the truth kernel)."""
+        return np.array([self.warmup_kelvin, self.warmup_time, self.cycle_kelvin, self.cycle_period,
+                         self.cycle_phase])
+
+
+MAX_KELVIN = 100.0
+"""Largest temperature excursion a scenario may state, K."""
+
 DEFAULT_BUDGET_TIMES = (3600.0, 86400.0, 259200.0)
 MAX_MOUNTING = math.pi / 180.0
 """Largest mounting error per axis, rad (1 deg: the model is first order in it)."""
@@ -693,6 +748,7 @@ class Scenario:
     lever_arms: LeverArms = field(default_factory=LeverArms)
     mounting: tuple[tuple[float, float, float], ...] = ()
     turntable: tuple[Turntable, ...] = ()
+    temperature: Temperature = field(default_factory=Temperature)
 
     def __post_init__(self) -> None:
         imus = tuple(self.imus) if not isinstance(self.imus, ImuErrors) else (self.imus,)
@@ -758,8 +814,9 @@ class Scenario:
             raise ScenarioError(f"scenario {self.name!r}: budget times must be positive and finite",
                                 key="budget_times")
         object.__setattr__(self, "budget_times", bt)
-        for k in ("vehicle", "vertical", "initial"):
-            typ = {"vehicle": VehicleMotion, "vertical": VerticalChannel, "initial": InitialErrors}[k]
+        for k in ("vehicle", "vertical", "initial", "temperature"):
+            typ = {"vehicle": VehicleMotion, "vertical": VerticalChannel, "initial": InitialErrors,
+                   "temperature": Temperature}[k]
             if not isinstance(getattr(self, k), typ):
                 raise ScenarioError(f"scenario {self.name!r}: {k} must be a {typ.__name__}")
         if self.aiding is not None:

@@ -20,10 +20,10 @@ from .units import parse, parse_matrix, parse_vector
 # ---------------------------------------------------------------- IMU sets
 _GYRO_KEYS = {"bias": "rate", "arw": "arw", "scale": "ratio", "asymmetry": "ratio",
               "misalignment": "angle", "bias_instability": "rate", "correlation_time": "time",
-              "rate_random_walk": "rrw"}
+              "rate_random_walk": "rrw", "g_sensitivity": "g_sensitivity", "bias_per_kelvin": "rate"}
 _ACCEL_KEYS = {"bias": "accel", "vrw": "vrw", "scale": "ratio", "asymmetry": "ratio",
                "misalignment": "angle", "bias_instability": "accel", "correlation_time": "time",
-               "accel_random_walk": "arw_accel"}
+               "accel_random_walk": "arw_accel", "k2": "k2", "bias_per_kelvin": "accel"}
 ASYMMETRY_CONVENTIONS = ("half-difference", "full-difference")
 
 
@@ -37,6 +37,13 @@ def _sensor(table: dict[str, Any], keys: dict[str, str], white_key: str, rw_key:
         w = f"{where}.{key}"
         if key == "misalignment":
             kw["misalignment"] = at(parse_matrix, table[key], kind, w)
+        elif key == "g_sensitivity":
+            v = table[key]
+            if not (isinstance(v, list) and len(v) == 3 and all(isinstance(r, list) and len(r) == 3 for r in v)):
+                raise ModelFileError(f"{w}: expected 3 rows of 3 (gyro x, y, z; specific force x, y, z) such as "
+                                     "[[\"0.001 deg/h/g\", \"0 deg/h/g\", \"0 deg/h/g\"], ...]")
+            kw["g_sensitivity"] = [[at(parse, x, kind, f"{w}[{i}][{j}]") for j, x in enumerate(r)]
+                                   for i, r in enumerate(v)]
         elif key == "correlation_time":
             kw["correlation_time"] = at(parse, table[key], kind, w)
             if not kw["correlation_time"] > 0:

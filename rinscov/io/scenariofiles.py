@@ -51,6 +51,13 @@ Layout (every quantity a string with its unit; unknown keys are errors)::
     encoder_harmonics = [[1, "3 arcsec", "-1 arcsec"]]   # [order, cos, sin] of the axis angle
     tilt = ["5 arcsec", "0 arcsec"]   # the axis turned about the other two axes (xyz order)
 
+    [temperature]          # the IMUs above their calibration temperature (drives bias_per_kelvin)
+    warmup_kelvin = 8.0    # K at t = 0, settling as exp(-t / warmup_time)
+    warmup_time = "2 h"
+    cycle_kelvin = 1.5     # K, a cycle of cycle_period and cycle_phase
+    cycle_period = "24 h"
+    cycle_phase = "0 deg"
+
     [aiding.position]      # optional Kalman aiding (rinscov.linear.kalman): position fixes
     sigma = "10 m"         # 1-sigma per axis (east, north)
     interval = "12 h"
@@ -140,6 +147,7 @@ from ..scenario import (
     LeverArms,
     Measurement,
     Scenario,
+    Temperature,
     VehicleMotion,
     VerticalChannel,
 )
@@ -160,7 +168,10 @@ _AIDING = AIDING_KINDS + ("filter", "gate")
 _MEASUREMENT = ("sigma", "interval", "start", "end", "filter_sigma", "outages", "reset")
 _SIGMA_KIND = {"position": "length", "depth": "length", "zero_velocity": "speed", "velocity_log": "speed"}
 _FILTER = ("imu", "imus", "sigma_scale", "ignores", "initial")
-_TOP = ("scenario", "vehicle", "vertical", "initial", "aiding", "navigation", "aids", "mounting", "turntable")
+_TOP = ("scenario", "vehicle", "vertical", "initial", "aiding", "navigation", "aids", "mounting", "turntable",
+        "temperature")
+_TEMPERATURE = {"warmup_kelvin": None, "warmup_time": "time", "cycle_kelvin": None, "cycle_period": "time",
+                "cycle_phase": "angle"}
 _TURNTABLE = ("encoder_bias", "encoder_scale", "encoder_harmonics", "tilt")
 _NAVIGATION = ("horizontal", "azimuth", "phases", "internal", "external", "azimuth_loop")
 _PHASE = ("start", "horizontal", "azimuth")
@@ -339,6 +350,20 @@ def load_scenario(path: str | os.PathLike[str], data: dict[str, Any] | None = No
         kw["mounting"] = tuple(mo)
     if "turntable" in data:
         kw["turntable"] = _turntable(path, data["turntable"], len(imus))
+    if "temperature" in data:
+        wt = f"{path}: temperature"
+        check_keys(data["temperature"], tuple(_TEMPERATURE), wt)
+        tk: dict[str, Any] = {}
+        for k, v in data["temperature"].items():
+            tkind = _TEMPERATURE[k]
+            if tkind is None:
+                if isinstance(v, bool) or not isinstance(v, (int, float)):
+                    raise ModelFileError(f"{wt}.{k}: expected a temperature difference in kelvin as a number, "
+                                         f"such as 10.0, got {v!r}")
+                tk[k] = float(v)
+            else:
+                tk[k] = at(parse, v, tkind, f"{wt}.{k}")
+        kw["temperature"] = build(Temperature, tk, wt)
     if "vertical" in data:
         wz = f"{path}: vertical"
         tab = data["vertical"]

@@ -71,6 +71,7 @@ _DIMS: dict[str, tuple[float, float, float]] = {
     "time": (0, 1, 0), "angle": (0, 0, 1), "rate": (0, -1, 1), "angular_accel": (0, -2, 1),
     "arw": (0, -0.5, 1), "rrw": (0, -1.5, 1), "ratio": (0, 0, 0), "accel": (1, -2, 0), "vrw": (1, -1.5, 0),
     "arw_accel": (1, -2.5, 0), "length": (1, 0, 0), "speed": (1, -1, 0), "speed_noise": (1, -0.5, 0),
+    "g_sensitivity": (-1, 1, 1), "k2": (-1, 2, 0),
 }
 
 
@@ -121,6 +122,9 @@ KINDS = {
     "length": ("[length]", 0, "a length", "100 m"),
     "speed": ("[length]/[time]", 0, "a speed", "10 kn"),
     "speed_noise": ("[length]/[time]**0.5", 0, "a velocity white-noise density", "0.05 m/s/sqrt(Hz)"),
+    "g_sensitivity": ("[time]/[length]", 1, "a g-sensitivity (angular rate per specific force)", "0.001 deg/h/g"),
+    "k2": ("[time]**2/[length]", 0, "a second-order coefficient (acceleration per acceleration squared)",
+           "10 ug/g**2"),
 }
 
 

@@ -72,7 +72,9 @@ def _kind_of(term: str) -> str:
     ``log.misalignment``, ``log.bias_x`` -> ``log.bias``, ``log.current_E``
     -> ``log.current``; ``imu1.lever_y`` -> ``imu1.lever_arm``, ``log.lever_z``
     -> ``log.lever_arm``; ``imu2.mount_z`` -> ``imu2.mounting``;
-    ``imu2.tt_z_c1`` -> ``imu2.encoder_z``, ``imu2.tt_z_tilt1`` -> ``imu2.axis_tilt_z``."""
+    ``imu2.tt_z_c1`` -> ``imu2.encoder_z``, ``imu2.tt_z_tilt1`` -> ``imu2.axis_tilt_z``;
+    ``imu1.gyro_g_xz`` -> ``imu1.gyro_g``, ``imu1.accel_k2_x`` -> ``imu1.accel_k2``,
+    ``imu1.gyro_temp_x`` -> ``imu1.gyro_temp``."""
     head, _, tail = term.partition(".")
     if head == "initial":
         return "initial." + _INITIAL_KIND[tail.split("_")[0]]
@@ -86,7 +88,7 @@ def _kind_of(term: str) -> str:
         return f"{head}.lever_arm"
     if len(parts) == 2 and parts[0] == "mount":          # imu2.mount_z -> imu2.mounting
         return f"{head}.mounting"
-    if len(parts) == 3 and parts[1] in ("bias", "scale", "asym", "mis"):
+    if len(parts) == 3 and parts[1] in ("bias", "scale", "asym", "mis", "g", "k2", "temp"):
         return f"{head}.{parts[0]}_{parts[1]}"
     if len(parts) == 3 and parts[1] == "gm":
         return f"{head}.{parts[0]}_bias_instability"

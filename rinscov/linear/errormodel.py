@@ -131,7 +131,7 @@ from ..damping import MODE_CODES
 from ..errors import RinscovError
 from ..frames import skew
 from ..fusion import Selector
-from ..imu import OFF_DIAGONAL, PARAMETERS
+from ..imu import OFF_DIAGONAL, PARAMETERS, ImuErrors
 from ..scenario import Scenario
 from ..timeline import Timeline
 from ..turntable import TurntableShapes
@@ -194,6 +194,22 @@ def _dgravity(lat: FloatArray, h: float) -> tuple[FloatArray, FloatArray]:
     gL = (earth.gravity(lat + dl, h) - earth.gravity(lat - dl, h)) / (2 * dl)
     gh = (earth.gravity(lat, h + dh) - earth.gravity(lat, h - dh)) / (2 * dh)
     return gL, gh
+
+
+def _higher_terms(imu: ImuErrors, temperature: bool) -> list[tuple[str, str, int, int, float]]:
+    """The non-zero g-sensitive, second-order and (with a temperature profile)
+    temperature terms of ``imu``: (sensor, kind, i, j, value)."""
+    out = []
+    for i in range(3):
+        for j in range(3):
+            if imu.gyro.g_sensitivity[i, j] != 0.0:
+                out.append(("gyro", "g", i, j, float(imu.gyro.g_sensitivity[i, j])))
+    out += [("accel", "k2", i, i, float(imu.accel.k2[i])) for i in range(3) if imu.accel.k2[i] != 0.0]
+    if temperature:
+        for sen in ("gyro", "accel"):
+            bt = getattr(imu, sen).bias_per_kelvin
+            out += [(sen, "temp", i, i, float(bt[i])) for i in range(3) if bt[i] != 0.0]
+    return out
 
 
 def _tmul(C: FloatArray, v: FloatArray) -> FloatArray:
@@ -386,6 +402,17 @@ class ErrorModel:
                 self.turntable_layout.append((k, slice(len(names), len(names) + len(sh.names)), sh))
                 names += [f"imu{k + 1}.tt_{n}" for n in sh.names]
                 decay += [0.0] * len(sh.names)
+        self.higher_layout: list[tuple[int, slice, list[tuple[str, str, int, int, float]]]] = []
+        """Per IMU with g-sensitive, second-order or temperature terms: (IMU
+        index, slice, [(sensor, kind, i, j, value)]) of the states
+        ``imu{k}.gyro_g_{ij}``, ``imu{k}.accel_k2_{i}``, ``imu{k}.{sensor}_temp_{i}``."""
+        for k, imu in enumerate(sc.imus):
+            terms = _higher_terms(imu, not sc.temperature.is_zero)
+            if terms:
+                self.higher_layout.append((k, slice(len(names), len(names) + len(terms)), terms))
+                names += [f"imu{k + 1}.{sen}_{kind}_" + "xyz"[i] + ("xyz"[j] if kind == "g" else "")
+                          for sen, kind, i, j, _ in terms]
+                decay += [0.0] * len(terms)
         self.states = tuple(names)
         self.index = {n: i for i, n in enumerate(self.states)}
         self.n = len(self.states)
@@ -723,6 +750,20 @@ class ErrorModel:
                 wk = w[:, k][:, None, None]
                 out[:, PSI, sl.start - nn:sl.stop - nn] = wk * G
                 out[:, DV, sl.start - nn:sl.stop - nn] = wk * A
+        if self.higher_layout and constants:
+            # d omega_p += G f_p, d f_i += k2_i f_i^2, d x_p += b_T dT(t): resolved like every sensor error
+            dT = self.scenario.temperature.delta(np.atleast_1d(np.asarray(t, dtype=float)))
+            for k, sl, terms in self.higher_layout:
+                for c, (sen, kind, i, j, _) in enumerate(terms):
+                    col = sl.start - nn + c
+                    if kind == "g":
+                        drive = f_p[k][:, j]
+                    elif kind == "k2":
+                        drive = f_p[k][:, i] ** 2
+                    else:
+                        drive = dT
+                    rows, sign = (PSI, -1.0) if sen == "gyro" else (DV, 1.0)
+                    out[:, rows, col] = sign * w[:, k][:, None] * C_np[k][:, :, i] * drive[:, None]
         if self.turntable_layout and constants:
             # the turntable turns a stopped IMU by eps(t) = S(t) x: a mounting error that changes
             # from stop to stop (docs/error_model.md, "turntable errors")
@@ -885,6 +926,8 @@ class ErrorModel:
             x[sl] = self.scenario.mount_error(k)
         for _, sl, sh in self.turntable_layout:
             x[sl] = sh.values
+        for _, sl, terms in self.higher_layout:
+            x[sl] = [v for *_, v in terms]
         if self.vertical.mode == "fixed":
             x[[5, 8]] = 0.0
         return x

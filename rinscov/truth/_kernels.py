@@ -813,6 +813,35 @@ def inject(m, dt, res, ep, ept, sst, need, nbuf, contrib, out):
             out[s, i] = y
 
 
+@njit(**_JIT)
+def higher_order(m, a, b, res, hp, tp):
+    """Add IMU ``m``'s g-sensitive, second-order and temperature errors to its
+    ideal increments ``res`` over ``[a, b]`` (in place, before
+    :func:`inject`)::
+
+        d int omega_i = sum_j G_ij int f_j + bT_g,i int dT dt
+        d int f_i     = k2_i (int f_i)^2 / dt + bT_a,i int dT dt
+
+    (``(int f)^2 / dt = int f^2 dt`` for a constant specific force over the
+    sample, as on a stopped mount; the error otherwise is of second order in
+    the sample's variation of ``f``), with ``int dT dt`` of ``dT(t) = A
+    exp(-t / tau) + C sin(2 pi t / P + phase)`` in closed form."""
+    dt = b - a
+    A, tau, C, P, ph = tp[0], tp[1], tp[2], tp[3], tp[4]
+    idT = 0.0
+    if A != 0.0:
+        idT += A * tau * (math.exp(-a / tau) - math.exp(-b / tau))
+    if C != 0.0:
+        w = 2.0 * math.pi / P
+        idT += C / w * (math.cos(w * a + ph) - math.cos(w * b + ph))
+    f0, f1, f2 = res[1, 0], res[1, 1], res[1, 2]
+    for i in range(3):
+        res[0, i] += hp[m, 3 * i] * f0 + hp[m, 3 * i + 1] * f1 + hp[m, 3 * i + 2] * f2 + hp[m, 12 + i] * idT
+    res[1, 0] += hp[m, 9] * f0 * f0 / dt + hp[m, 15] * idT
+    res[1, 1] += hp[m, 10] * f1 * f1 / dt + hp[m, 16] * idT
+    res[1, 2] += hp[m, 11] * f2 * f2 / dt + hp[m, 17] * idT
+
+
 # ------------------------------------------------------------ navigation
 @njit(**_JIT)
 def _two_sample(tx, ty, tz, vx, vy, vz, px, py, pz, pvx, pvy, pvz):
@@ -1255,7 +1284,7 @@ def draw_white(g, m, nbuf):
 @njit(**_JIT_ALLOC)
 def run(i0, n, fs, mode, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
         ep, ept, sst, gens, need, sstart, sw, sper, selst, nav, truth, gl, nsub, order, oevery, out, orow,
-        dmp, dst, lgen, lgp, lgs, mmu):
+        dmp, dst, lgen, lgp, lgs, mmu, hp, tp):
     """Generate, corrupt and navigate samples ``i0 .. i0 + n - 1``.
 
     Horizontal damping: ``dmp`` is ``[k1, k2, a, tau2, kappa, P, starts (P),
@@ -1283,6 +1312,9 @@ def run(i0, n, fs, mode, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
     integrals of the asymmetric scale factor keep the nominal input, a
     second-order difference), and they are resolved into b with the nominal
     ``C_bp`` as always.
+
+    ``hp``, ``tp``: the g-sensitive, second-order and temperature errors
+    (:func:`higher_order`), added in the sensor frame before :func:`inject`.
     """
     n_imu = mfl.shape[0]
     nbuf = np.zeros((n_imu, 18))
@@ -1299,7 +1331,11 @@ def run(i0, n, fs, mode, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
     h0, vU = vf[VF_VEH + 6], vf[VF_VEH + 9]
     P = sstart.shape[0]
     has_mu = np.zeros(n_imu, dtype=np.bool_)
+    has_hp = np.zeros(n_imu, dtype=np.bool_)
     for m in range(n_imu):
+        for c in range(18):
+            if hp[m, c] != 0.0:
+                has_hp[m] = True
         for k in range(mmu.shape[1]):
             if mmu[m, k, 0] != 0.0 or mmu[m, k, 1] != 0.0 or mmu[m, k, 2] != 0.0:
                 has_mu[m] = True
@@ -1345,6 +1381,8 @@ def run(i0, n, fs, mode, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
             elif jump == 2:
                 # ... or inside the sample: no multi-sample terms across it
                 nav[23] = 0.0
+            if has_hp[0]:
+                higher_order(0, a, b, res, hp, tp)
             inject(0, dt, res, ep, ept, sst, need, nbuf, contrib[0], meas)
             tx, ty, tz = meas[0, 0], meas[0, 1], meas[0, 2]
             fx, fy, fz = meas[1, 0], meas[1, 1], meas[1, 2]
@@ -1387,6 +1425,8 @@ def run(i0, n, fs, mode, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
                             res[r, 0] -= cx
                             res[r, 1] -= cy
                             res[r, 2] -= cz
+                    if has_hp[m]:
+                        higher_order(m, a, b, res, hp, tp)
                     inject(m, dt, res, ep, ept, sst, need, nbuf, contrib[m], meas)
                     ax, ay, az = still_cbp_apply(m, th, meas[0, 0], meas[0, 1], meas[0, 2], mst, ms, mint, geo)
                     bx, by, bz = still_cbp_apply(m, th, meas[1, 0], meas[1, 1], meas[1, 2], mst, ms, mint, geo)
@@ -1418,7 +1458,7 @@ def run(i0, n, fs, mode, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
 
 @njit(**_JIT_ALLOC)
 def gen_run(m, i0, n, fs, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
-            ep, ept, sst, gens, need, truth, gl, nsub, ideal, measured, cbp):
+            ep, ept, sst, gens, need, truth, gl, nsub, ideal, measured, cbp, hp, tp):
     """Ideal (``ideal[ii]`` (4, 3): int omega, int f, int |omega|, int |f|)
     and measured (``measured[ii]`` (2, 3)) increments of IMU ``m`` for samples
     ``i0 .. i0 + n - 1``, and ``C_bp`` at each sample end."""
@@ -1441,10 +1481,11 @@ def gen_run(m, i0, n, fs, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
         if need[m, 0] != 0:
             draw_white(gens[m], m, nbuf)
         generate(m, a, b, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms, gl, nsub, res)
-        inject(m, dt, res, ep, ept, sst, need, nbuf, contrib, meas)
         for r in range(4):
             for c in range(3):
                 ideal[ii, r, c] = res[r, c]
+        higher_order(m, a, b, res, hp, tp)
+        inject(m, dt, res, ep, ept, sst, need, nbuf, contrib, meas)
         for r in range(2):
             for c in range(3):
                 measured[ii, r, c] = meas[r, c]

@@ -47,7 +47,7 @@ from ..damping import Navigation, schuler_frequency
 from ..errors import RinscovError
 from ..fusion import Policy, Selector, WeightedPolicy
 from ..imu import ImuErrors
-from ..scenario import LeverArms, Scenario, ScenarioError, VehicleMotion
+from ..scenario import LeverArms, Scenario, ScenarioError, Temperature, VehicleMotion
 from ..schemes import FusionTable, JointSchedule, Scheme
 from ..turntable import Turntable, shapes_of
 
@@ -179,6 +179,8 @@ class TruthConfig:
         its turntable's errors; each stopped IMU's data are generated for the
         true mount ``(I + [eps x]) C_bp`` and resolved with the nominal one,
         with ``eps`` constant through each stop (:mod:`rinscov.turntable`)
+    temperature : rinscov.scenario.Temperature, the IMUs' temperature
+        profile, the drive of the sensors' ``bias_per_kelvin``
     lever_offsets : tuple of (3,) m, survey errors of the lever arms of this
         run, one per IMU then one for the log, added to the true lever arms
         (the compensation keeps the surveyed values); empty: all zero
@@ -214,6 +216,7 @@ class TruthConfig:
     lever_offsets: tuple[tuple[float, float, float], ...] = ()
     mounting: tuple[tuple[float, float, float], ...] = ()
     turntable: tuple[Turntable, ...] = ()
+    temperature: Temperature = field(default_factory=Temperature)
 
     def __post_init__(self) -> None:
         imus = (self.imus,) if isinstance(self.imus, ImuErrors) else tuple(self.imus)
@@ -440,7 +443,8 @@ class TruthConfig:
                   navigation=getattr(scenario, "navigation", Navigation()), log=getattr(scenario, "log", None),
                   lever_arms=getattr(scenario, "lever_arms", LeverArms()),
                   mounting=tuple(getattr(scenario, "mounting", ())),
-                  turntable=tuple(getattr(scenario, "turntable", ())))
+                  turntable=tuple(getattr(scenario, "turntable", ())),
+                  temperature=getattr(scenario, "temperature", Temperature()))
         kw.update(overrides)
         return cls(**kw)
 

@@ -51,13 +51,21 @@ class ErrorArrays:
     ``ep[m, s]`` (s: 0 gyro, 1 accel) rows: scale, asym, bias, white,
     bias_instability, random_walk, then the three rows of ``dK+ + dA``
     (misalignment with the symmetric scale factor on the diagonal);
-    ``ept[m, s]``: correlation time (s), quantum (rad or m/s).
+    ``ept[m, s]``: correlation time (s), quantum (rad or m/s).  ``hp[m]``:
+    the g-sensitivity ``G`` (row-major, rad/s per m/s^2), ``k2`` (per m/s^2),
+    the gyro and the accelerometer bias per kelvin; ``tp`` the temperature
+    profile (see :func:`rinscov.truth._kernels.higher_order`).
     """
     ep: FloatArray       # (m, 2, 9, 3)
     ept: FloatArray      # (m, 2, 2)
+    hp: FloatArray       # (m, 18) g-sensitivity (row-major), k2, gyro and accel bias per kelvin
+    tp: FloatArray       # (5,) the temperature profile (rinscov.scenario.Temperature.params)
 
     def kernel_args(self) -> tuple[FloatArray, FloatArray]:
         return self.ep, self.ept
+
+    def higher_args(self) -> tuple[FloatArray, FloatArray]:
+        return self.hp, self.tp
 
 
 def active_imus(config: TruthConfig) -> tuple[ImuErrors, ...]:
@@ -80,7 +88,13 @@ def error_arrays(config: TruthConfig) -> ErrorArrays:
             ep[i, s, 6:] = se.misalignment + np.diag(se.scale)
             ept[i, s, 0] = se.correlation_time
         ept[i, :, 1] = (config.quantum_gyro, config.quantum_accel)
-    return ErrorArrays(ep, ept)
+    hp = np.zeros((m, 18))
+    for i, imu in enumerate(imus):
+        hp[i, :9] = imu.gyro.g_sensitivity.ravel()
+        hp[i, 9:12] = imu.accel.k2
+        hp[i, 12:15] = imu.gyro.bias_per_kelvin
+        hp[i, 15:18] = imu.accel.bias_per_kelvin
+    return ErrorArrays(ep, ept, hp, config.temperature.params())
 
 
 def root_seed(config: TruthConfig) -> np.random.SeedSequence:

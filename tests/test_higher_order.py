@@ -1,0 +1,183 @@
+"""g-sensitive gyro bias, accelerometer second-order (K2) and temperature terms.
+
+Closed forms: with a constant specific force f_p (a vehicle at rest, a
+mount that turns about the vertical) ``d omega_p = G f_p`` is a gyro bias
+``G f_p`` and ``d f_i = k2_i f_i^2`` an accelerometer bias ``k2_i f_i^2``,
+modulated by the scheme exactly as those biases; a temperature coefficient
+``c`` under a warm-up ``dT = A exp(-t / tau)`` tilts a level strapdown by
+``c A tau (1 - exp(-t / tau))`` over times short against the Earth rate and
+the Schuler loop.  Each term is implemented twice (the linear model's input
+columns, the truth's corrupted increments), and the two are checked
+against these closed forms and against each other.
+"""
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from rinscov.earth import DEG_PER_H, OMEGA_IE
+from rinscov.imu import ImuError, ImuErrors, SensorErrors
+from rinscov.io.scenariofiles import load_scenario
+from rinscov.linear.budget import budget_scenario
+from rinscov.linear.errormodel import ErrorModel
+from rinscov.linear.propagate import propagate_scenario
+from rinscov.scenario import Scenario, Temperature, VehicleMotion
+from rinscov.simulation import truth_of_scenario
+
+from conftest import model
+
+UG = 9.80665e-6
+G_XZ = 0.002 * DEG_PER_H / 9.80665          # 0.002 deg/h per g
+K2_X = 50 * UG / 9.80665 ** 2                # 50 ug/g^2
+
+
+def _g(sc):
+    return float(np.linalg.norm(ErrorModel(sc).trajectory.rates(np.zeros(1))[2][0]))
+
+
+def _pair(base, terms, equivalent, truth_rate=None, hours=1.0):
+    """Outputs of ``base`` with the IMU's ``terms`` and with ``equivalent``, linear (and truth)."""
+    a = replace(base, imus=(replace(base.imus[0], **terms),), duration=hours * 3600.0)
+    b = replace(base, imus=(replace(base.imus[0], **equivalent),), duration=hours * 3600.0)
+    t = np.arange(0.0, a.duration + 1.0, 60.0)
+    out = [propagate_scenario(s, times=t, covariance=False, method="steps").y for s in (a, b)]
+    if truth_rate:
+        out += [truth_of_scenario(s, sample_rate=truth_rate, noise=False, output_interval=60.0)["y"] for s in (a, b)]
+    return out
+
+
+@pytest.mark.parametrize("scheme", [None, "six_position"])
+def test_g_sensitivity_is_the_bias_g_f_in_both_models(scheme):
+    """Level, at rest, heading north: f_p = (0, 0, g), so G_xz gives the gyro
+    x the bias ``G_xz g``; on the 6-position scheme (turns about z) f_p stays
+    (0, 0, g) and the term is modulated exactly as that bias."""
+    base = load_scenario(model("scenarios", "paper_6pos_imu1.toml"))
+    base = replace(base, imus=(ImuErrors("zero"),), scheme=None if scheme is None else base.scheme)
+    g = _g(base)
+    Gm = np.zeros((3, 3))
+    Gm[0, 2] = G_XZ
+    ya, yb, ta, tb = _pair(base, {"gyro": SensorErrors(g_sensitivity=Gm)},
+                           {"gyro": SensorErrors(bias=[G_XZ * g, 0.0, 0.0])}, truth_rate=10.0)
+    big = np.max(np.abs(yb[:, :2]))
+    assert big > 1.0 if scheme is None else big > 1e-3
+    assert np.max(np.abs(ya - yb)) <= 1e-9 * np.max(np.abs(yb))
+    assert np.max(np.abs(ta[:, :2] - tb[:, :2])) <= 1e-6 * big + 1e-9
+
+
+def test_k2_is_the_bias_k2_f_squared_in_both_models():
+    """Rolled 10 deg at rest (strapdown): ``f_x = g sin 10 deg`` on the
+    accelerometer x (and f_z = g cos 10 deg on z): k2 gives the biases
+    ``k2 f^2`` per axis."""
+    base = load_scenario(model("scenarios", "paper_6pos_imu1.toml"))
+    base = replace(base, imus=(ImuErrors("zero"),), scheme=None, vehicle=VehicleMotion(roll=math.radians(10.0)))
+    f_b = ErrorModel(base).kinematics(np.zeros(1))[2][0, 0]
+    assert abs(f_b[0]) > 1.0
+    k2 = np.array([K2_X, 0.0, 0.5 * K2_X])
+    ya, yb, ta, tb = _pair(base, {"accel": SensorErrors(k2=k2)}, {"accel": SensorErrors(bias=k2 * f_b ** 2)},
+                           truth_rate=10.0)
+    big = np.max(np.abs(yb[:, :2]))
+    assert big > 1.0
+    assert np.max(np.abs(ya - yb)) <= 1e-9 * big
+    assert np.max(np.abs(ta[:, :2] - tb[:, :2])) <= 1e-6 * big
+
+
+def test_a_warm_up_tilts_a_strapdown_in_closed_form():
+    """Gyro x (east) with c per kelvin under ``dT = A exp(-t / tau)``:
+    ``psi_E(t) = -c A tau (1 - exp(-t / tau))`` to within the Earth-rate and
+    Schuler couplings, ``Omega t + g t^2 / R < 1e-2`` at t = 60 s (both
+    models)."""
+    base = load_scenario(model("scenarios", "paper_6pos_imu1.toml"))
+    c = 0.001 * DEG_PER_H
+    A, tau = 10.0, 60.0
+    sc = replace(base, imus=(ImuErrors("warm", gyro=SensorErrors(bias_per_kelvin=[c, 0.0, 0.0])),), scheme=None,
+                 temperature=Temperature(warmup_kelvin=A, warmup_time=tau), duration=120.0)
+    t = np.array([0.0, 30.0, 60.0])
+    lin = propagate_scenario(sc, times=t, covariance=False, method="steps").y
+    tr = truth_of_scenario(sc, sample_rate=100.0, noise=False, output_interval=30.0)
+    want = -c * A * tau * (1.0 - np.exp(-t[1:] / tau))
+    bound = OMEGA_IE * 60.0 + 9.8 * 60.0 ** 2 / 6.37e6
+    assert bound < 1e-2
+    assert lin[1:, 6] == pytest.approx(want, rel=bound)
+    assert tr["y"][1:3, 6] == pytest.approx(want, rel=bound)
+
+
+def test_linear_model_against_truth_with_every_higher_order_term_on_the_joint_scheme():
+    """g-sensitivity, K2 and a daily temperature cycle (1 h period here) on
+    both IMUs of the joint scheme with the paper's IMU errors, 2 h at 10 Hz:
+    the two models agree within 1 % of what the terms move."""
+    sc = load_scenario(model("scenarios", "paper_joint.toml"))
+    Gm = np.array([[0.0, 0.001, 0.003], [-0.002, 0.0, 0.002], [0.001, 0.0, 0.002]]) * DEG_PER_H / 9.80665
+    imus = tuple(replace(i, gyro=replace(i.gyro, g_sensitivity=Gm * (1 + k), bias_per_kelvin=[2e-4 * DEG_PER_H] * 3),
+                         accel=replace(i.accel, k2=[K2_X, -K2_X, 2 * K2_X], bias_per_kelvin=[2 * UG] * 3))
+                 for k, i in enumerate(sc.imus))
+    sc = replace(sc, imus=imus, duration=7200.0,
+                 temperature=Temperature(warmup_kelvin=5.0, warmup_time=1800.0, cycle_kelvin=3.0, cycle_period=3600.0))
+    plain = replace(sc, imus=load_scenario(model("scenarios", "paper_joint.toml")).imus, temperature=Temperature())
+    T = truth_of_scenario(sc, sample_rate=10.0, noise=False, output_interval=60.0)
+    lin = propagate_scenario(sc, times=T["t"], covariance=False, method="steps").y
+    free = propagate_scenario(plain, times=T["t"], covariance=False, method="steps").y
+    moved = np.max(np.hypot(lin[:, 0] - free[:, 0], lin[:, 1] - free[:, 1]))
+    assert moved > 5.0
+    assert np.max(np.hypot(T["y"][:, 0] - lin[:, 0], T["y"][:, 1] - lin[:, 1])) < 0.01 * moved
+
+
+def test_budget_lists_the_new_sources_and_the_states_are_named():
+    sc = load_scenario(model("scenarios", "paper_6pos_imu1.toml"))
+    Gm = np.zeros((3, 3))
+    Gm[1, 2] = G_XZ
+    imu = replace(sc.imus[0], gyro=replace(sc.imus[0].gyro, g_sensitivity=Gm, bias_per_kelvin=[1e-9, 0, 0]),
+                  accel=replace(sc.imus[0].accel, k2=[0, 0, K2_X]))
+    sc = replace(sc, imus=(imu,), duration=86400.0, temperature=Temperature(cycle_kelvin=2.0))
+    names = [n for n in ErrorModel(sc).states if any(k in n for k in ("_g_", "_k2_", "_temp_"))]
+    assert names == ["imu1.gyro_g_yz", "imu1.accel_k2_z", "imu1.gyro_temp_x"]
+    csv = budget_scenario(sc, times=(86400.0,)).to_csv()
+    for kind in ("imu1.gyro_g", "imu1.accel_k2", "imu1.gyro_temp"):
+        assert kind in csv
+    # without a temperature profile a coefficient is no source
+    assert "imu1.gyro_temp_x" not in ErrorModel(replace(sc, temperature=Temperature())).states
+
+
+def test_files_and_their_errors(tmp_path, capsys):
+    from rinscov.cli.main import main
+    imu = open(model("imu", "paper_imu1.toml")).read()
+    ok = tmp_path / "imu.toml"
+    ok.write_text(imu.replace("[gyro]", '[gyro]\ng_sensitivity = [["0 deg/h/g", "0 deg/h/g", "0.002 deg/h/g"], '
+                              '["0 deg/h/g", "0 deg/h/g", "0 deg/h/g"], ["0 deg/h/g", "0 deg/h/g", "0 deg/h/g"]]\n'
+                              'bias_per_kelvin = "0.0002 deg/h"', 1)
+                  .replace("[accel]", '[accel]\nk2 = "50 ug/g**2"\nbias_per_kelvin = "2 ug"', 1))
+    from rinscov.io.modelfiles import load_imu
+    e = load_imu(ok)
+    assert e.gyro.g_sensitivity[0, 2] == pytest.approx(G_XZ) and e.accel.k2 == pytest.approx([K2_X] * 3)
+    assert e.accel.bias_per_kelvin == pytest.approx([2 * UG] * 3)
+    bad = {
+        ('g_sensitivity = [["0.002 deg/h", "0 deg/h/g", "0 deg/h/g"], ["0 deg/h/g", "0 deg/h/g", "0 deg/h/g"], '
+         '["0 deg/h/g", "0 deg/h/g", "0 deg/h/g"]]'): "gyro.g_sensitivity[0][0]: expected a g-sensitivity",
+        'g_sensitivity = "0.002 deg/h/g"': "gyro.g_sensitivity: expected 3 rows of 3",
+    }
+    for extra, want in bad.items():
+        p = tmp_path / "bad.toml"
+        p.write_text(imu.replace("[gyro]", "[gyro]\n" + extra, 1))
+        assert main(["validate", str(p)]) == 2
+        err = capsys.readouterr().err
+        assert want in err and str(p) in err, err
+    p = tmp_path / "bad.toml"
+    p.write_text(imu.replace("[accel]", '[accel]\nk2 = "50 ug"', 1))
+    assert main(["validate", str(p)]) == 2
+    assert "accel.k2: expected a second-order coefficient" in capsys.readouterr().err
+    with pytest.raises(ImuError, match="belongs to the gyros"):
+        ImuErrors("x", accel=SensorErrors(g_sensitivity=np.eye(3) * 1e-9))
+    base = open(model("scenarios", "paper_joint.toml")).read().replace('"../', '"' + model("") + '/')
+    for extra, want in {'[temperature]\nwarmup_kelvin = "10 K"\n': "temperature.warmup_kelvin: expected a "
+                        "temperature difference in kelvin as a number",
+                        '[temperature]\nwarmup_time = "0 s"\n': "temperature.warmup_time",
+                        '[temperature]\ncycle_kelvin = 500.0\n': "temperature",
+                        '[temperature]\nwarmup = 1.0\n': "temperature"}.items():
+        p = tmp_path / "sc.toml"
+        p.write_text(base + "\n" + extra)
+        assert main(["validate", str(p)]) == 2
+        err = capsys.readouterr().err
+        assert want in err and str(p) in err, (extra, err)
+    p.write_text(base + '\n[temperature]\nwarmup_kelvin = 8.0\nwarmup_time = "2 h"\ncycle_kelvin = 1.5\n')
+    assert load_scenario(p).temperature.delta([0.0])[0] == pytest.approx(8.0)
+    assert isinstance(Scenario, type)
