@@ -496,8 +496,50 @@ def _integral_block(group: str, rows: Sequence[tuple[str, str, FloatArray, float
     return [title] + text_table(headers, cells, left=2, width=20)
 
 
+def _higher_block(name: str, scheme: Scheme, sel: Selector | None, k: int | None, lat: float,
+                  imu: ImuErrors | None, records: list[dict[str, object]]) -> list[str]:
+    """Lines (and JSON records) of the g-sensitive and K2 terms' cycle
+    integrals at rest, per unit error and, with an IMU, as the constant error
+    they leave (deg/h or ug)."""
+    from .display import round_off, text_table
+    from .modulation.higher import HIGHER_TERMS, higher_integrals
+    T = scheme.period
+    if sel is None:
+        ints = higher_integrals(scheme, lat=lat)
+    else:
+        tl = sel.timelines[cast(int, k)]
+        ints = {t: np.zeros(3) for t in HIGHER_TERMS}
+        for a, b, w in sel.pieces:
+            if w[cast(int, k)] > 0.0:
+                part = higher_integrals(tl, a, b, lat=lat)
+                for t in ints:
+                    ints[t] = ints[t] + float(w[cast(int, k)]) * part[t]
+    rows = []
+    scale = {s: max(float(np.max(np.abs(I))) for t, I in ints.items() if t.startswith(s)) for s in ("gyro", "accel")}
+    for t, I in ints.items():
+        gyro = t.startswith("gyro")
+        I = np.asarray(round_off(I, scale["gyro" if gyro else "accel"]))      # round-off printed as 0
+        rec: dict[str, object] = {"subject": name, "term": t, "mode": "rest", "integral": [float(x) for x in I]}
+        row = [t, _vec(I)]
+        if imu is not None:
+            i, j = "xyz".index(t[-2] if gyro else t[-1]), "xyz".index(t[-1])
+            v = float(imu.gyro.g_sensitivity[i, j]) if gyro else float(imu.accel.k2[i])
+            E = np.asarray(I) * v / T
+            rec["constant_error"] = [float(x) for x in E]
+            rec["constant_error_unit"] = "rad/s" if gyro else "m/s^2"
+            row.append(_vec(E / (DEG_PER_H if gyro else UG)))
+        records.append(rec)
+        rows.append(row)
+    head = ["error term", "cycle integral [x, y, z] (gyro_g: m/s per unit G -> rad; accel_k2: m^2/s^3 per unit k2)"]
+    if imu is not None:
+        head.append("as a constant error over the cycle [x, y, z] [deg/h (gyro) or ug (accel)]")
+    return ["", "g-sensitive gyro bias and accelerometer second order, at rest (modulated like accelerometer "
+            "misalignment / scale and like f^2)"] + text_table(head, rows, left=2, width=20)
+
+
 def integrals_report(path: str, lat_deg: float = 45.0, symbolic: bool = False, as_json: bool = False,
-                     policy: str | None = None, imu_file: str | None = None, mode: str = "all") -> str:
+                     policy: str | None = None, imu_file: str | None = None, mode: str = "all",
+                     higher: bool = False) -> str:
     """Text or JSON of the per-term cycle integrals of a scheme or schedule.
 
     Parameters
@@ -519,6 +561,9 @@ def integrals_report(path: str, lat_deg: float = 45.0, symbolic: bool = False, a
         IMU's error value.
     mode : {"all", "rest", "earth", "coupling"}
         Input mode(s) of :func:`rinscov.modulation.term_integrals`.
+    higher : bool
+        Also the g-sensitive and K2 terms (:mod:`rinscov.modulation.higher`;
+        rest mode: they need the specific force).
     """
     obj = load(path)
     lat = lat_deg * DEG
@@ -596,6 +641,8 @@ def integrals_report(path: str, lat_deg: float = 45.0, symbolic: bool = False, a
             if rows:
                 text.append("")
                 text += _integral_block(g, rows, imu is not None, T)
+        if higher:
+            text += _higher_block(name, scheme, sel, k, lat, imu, records)
         text.append("")
         text.append(INTEGRAL_MODES_LINE)
     if as_json:

@@ -181,3 +181,38 @@ def test_files_and_their_errors(tmp_path, capsys):
     p.write_text(base + '\n[temperature]\nwarmup_kelvin = 8.0\nwarmup_time = "2 h"\ncycle_kelvin = 1.5\n')
     assert load_scenario(p).temperature.delta([0.0])[0] == pytest.approx(8.0)
     assert isinstance(Scenario, type)
+
+
+@pytest.mark.parametrize("name", ["six_position", "dual_axis_16", "four_position"])
+def test_higher_order_modulation_integrals_closed_form_against_quadrature(name):
+    """The closed forms of rinscov.modulation.higher (g terms through their
+    accelerometer twins, K2 as a degree-3 trigonometric polynomial) against
+    Gauss-Legendre quadrature of the pointwise integrand, with the vehicle
+    rolled and pitched so that every specific-force component is excited."""
+    from rinscov.frames import dcm_from_euler_enu
+    from rinscov.io.modelfiles import load_scheme
+    from rinscov.modulation.higher import HIGHER_TERMS, higher_integrals, higher_quadrature
+    sc = load_scheme(model("schemes", f"{name}.toml"))
+    C_nb = dcm_from_euler_enu(0.3, math.radians(8.0), math.radians(-12.0))
+    a = higher_integrals(sc, lat=0.6, C_nb=C_nb)
+    b = higher_quadrature(sc, lat=0.6, C_nb=C_nb)
+    scale = max(float(np.max(np.abs(v))) for v in b.values())
+    for t in HIGHER_TERMS:
+        assert a[t] == pytest.approx(b[t], abs=1e-12 * scale), t
+
+
+def test_higher_order_cycle_integrals_in_closed_form():
+    """Level at rest on the 6-position scheme (turns about z): f_p = (0, 0,
+    g), so ``gyro_g_xz`` is modulated like a gyro x bias (it cancels), while
+    ``accel_k2_z`` sees ``g^2`` all the time: ``g^2 T`` up; ``gyro_g_zz``: ``g T``."""
+    from rinscov.io.modelfiles import load_scheme
+    from rinscov.modulation import vehicle_input_b
+    from rinscov.modulation.higher import higher_integrals
+    sc = load_scheme(model("schemes", "six_position.toml"))
+    g = float(np.linalg.norm(vehicle_input_b("accel", 0.5)))
+    ints = higher_integrals(sc, lat=0.5)
+    T = sc.period
+    assert ints["accel_k2_z"] == pytest.approx([0.0, 0.0, g * g * T], abs=1e-9 * g * g * T)
+    assert ints["gyro_g_zz"] == pytest.approx([0.0, 0.0, g * T], abs=1e-9 * g * T)
+    assert np.max(np.abs(ints["gyro_g_xz"])) < 1e-12 * g * T
+    assert np.max(np.abs(ints["accel_k2_x"])) < 1e-12 * g * g * T

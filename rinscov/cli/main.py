@@ -210,7 +210,7 @@ def cmd_integrals(args: argparse.Namespace) -> int:
     """
     from .. import gate
     print(gate.integrals_report(args.file, lat_deg=args.lat, symbolic=args.symbolic, as_json=args.json,
-                                policy=args.policy, imu_file=args.imu, mode=args.mode))
+                                policy=args.policy, imu_file=args.imu, mode=args.mode, higher=args.higher))
     return EXIT_OK
 
 
@@ -807,6 +807,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--imu", help="IMU file: also print the integrals times its error values")
     s.add_argument("--mode", default="all", choices=["all", "rest", "coupling", "earth"],
                    help="which inputs excite the terms (default all three)")
+    s.add_argument("--higher", action="store_true",
+                   help="also the g-sensitive gyro bias and the accelerometer second-order (K2) terms")
     s.set_defaults(func=cmd_integrals)
 
     s = sub.add_parser("check", help="CI gate: declared cancellations must hold (exit 0 pass, 1 fail, 2 bad file)")
