@@ -56,6 +56,7 @@ filter model with damping-loop (internal damping), lever-arm or mounting
 states is refused with a clear error: their resets are not written yet.
 """
 import math
+import re
 import time as _time
 import uuid
 from collections.abc import Callable, Sequence
@@ -189,7 +190,8 @@ def _check_model(model: ErrorModel, aiding: Aiding) -> None:
     if model.n_nav != 9:
         raise ClosedLoopError("the truth filter cannot reset damping-loop states yet (the scenario's "
                               "navigation damps a loop); 'rinscov kalman' analyses it")
-    odd = [s for s in model.states[9:] if any(m in s for m in (".lever_", ".mount_", ".tt_", "_g_", "_k2_", "_temp_"))]
+    odd = [s for s in model.states[9:] if any(m in s for m in (".lever_", ".mount_", ".tt_", "_g_", "_k2_", "_temp_"))
+           or re.search(r"\.(gyro|accel)_fl\d+_", s)]
     if odd:
         raise ClosedLoopError(f"the truth filter cannot reset the state {odd[0]!r} yet; "
                               "'rinscov kalman' analyses it")

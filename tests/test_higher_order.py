@@ -144,16 +144,21 @@ def test_files_and_their_errors(tmp_path, capsys):
     ok = tmp_path / "imu.toml"
     ok.write_text(imu.replace("[gyro]", '[gyro]\ng_sensitivity = [["0 deg/h/g", "0 deg/h/g", "0.002 deg/h/g"], '
                               '["0 deg/h/g", "0 deg/h/g", "0 deg/h/g"], ["0 deg/h/g", "0 deg/h/g", "0 deg/h/g"]]\n'
-                              'bias_per_kelvin = "0.0002 deg/h"', 1)
+                              'bias_per_kelvin = "0.0002 deg/h"\nflicker = "0.003 deg/h"\n'
+                              'flicker_band = ["10 s", "10 h"]', 1)
                   .replace("[accel]", '[accel]\nk2 = "50 ug/g**2"\nbias_per_kelvin = "2 ug"', 1))
     from rinscov.io.modelfiles import load_imu
     e = load_imu(ok)
     assert e.gyro.g_sensitivity[0, 2] == pytest.approx(G_XZ) and e.accel.k2 == pytest.approx([K2_X] * 3)
     assert e.accel.bias_per_kelvin == pytest.approx([2 * UG] * 3)
+    assert e.gyro.flicker == pytest.approx([0.003 * DEG_PER_H] * 3) and e.gyro.flicker_band == (10.0, 36000.0)
     bad = {
         ('g_sensitivity = [["0.002 deg/h", "0 deg/h/g", "0 deg/h/g"], ["0 deg/h/g", "0 deg/h/g", "0 deg/h/g"], '
          '["0 deg/h/g", "0 deg/h/g", "0 deg/h/g"]]'): "gyro.g_sensitivity[0][0]: expected a g-sensitivity",
         'g_sensitivity = "0.002 deg/h/g"': "gyro.g_sensitivity: expected 3 rows of 3",
+        'flicker_band = ["10 s"]': "gyro.flicker_band: expected 2 averaging times",
+        'flicker_band = ["10 h", "10 s"]': "flicker_band must be two averaging times",
+        'flicker = "0.003 deg/sqrt(h)"': "gyro.flicker: expected an angular rate",
     }
     for extra, want in bad.items():
         p = tmp_path / "bad.toml"
@@ -216,3 +221,57 @@ def test_higher_order_cycle_integrals_in_closed_form():
     assert ints["gyro_g_zz"] == pytest.approx([0.0, 0.0, g * T], abs=1e-9 * g * T)
     assert np.max(np.abs(ints["gyro_g_xz"])) < 1e-12 * g * T
     assert np.max(np.abs(ints["accel_k2_x"])) < 1e-12 * g * g * T
+
+
+def test_the_flicker_expansion_has_a_flat_allan_deviation():
+    """The sum of the Gauss-Markov terms of a flicker coefficient B has the
+    Allan deviation 0.664 B (IEEE 952's floor) within 2 % over its band; the
+    Allan variances here are rinscov.allan's (an independent implementation
+    of the GM formula)."""
+    from rinscov.allan import avar_model
+    se = SensorErrors(flicker=[1.0, 2.0, 0.5], flicker_band=(10.0, 36000.0))
+    terms = se.flicker_terms()
+    assert 3 <= len(terms) <= 6
+    tau = np.geomspace(10.0, 36000.0, 200)
+    for axis, B in enumerate(se.flicker):
+        adev = np.sqrt(sum(avar_model(tau, 0.0, sg[axis], T, 0.0) for T, sg in terms))
+        assert np.all(np.abs(adev / (0.664 * B) - 1.0) < 0.02)
+
+
+def test_the_truth_generates_flicker_with_the_flat_allan_deviation():
+    """1e5 s of one gyro's data at 1 Hz, flicker band 10-500 s: the overlapping
+    Allan deviation lies within three of its own relative sigmas,
+    ``1 / sqrt(2 (N / tau - 1))``, of 0.664 B at every tau of the band."""
+    from rinscov.allan import allan_deviation
+    from rinscov.truth import TruthConfig
+    from rinscov.truth.imugen import sensor_data
+    B = 0.003 * DEG_PER_H
+    imu = ImuErrors("fl", gyro=SensorErrors(flicker=[B, 0.0, 0.0], flicker_band=(10.0, 500.0)))
+    T = 1e5
+    cfg = TruthConfig(imus=(imu,), latitude=0.5, duration=T, sample_rate=1.0, output_interval=T, seed=5)
+    d = sensor_data(cfg)
+    b = d["measured_dtheta"][:, 0] - d["dtheta"][:, 0]
+    tau, adev, _ = allan_deviation(b, 1.0)
+    band = (tau >= 10.0) & (tau <= 500.0)
+    rel = 1.0 / np.sqrt(2.0 * (T / tau[band] - 1.0))
+    assert np.all(np.abs(adev[band] / (0.664 * B) - 1.0) < 3.0 * rel), adev[band] / (0.664 * B)
+    assert np.all(d["measured_dtheta"][:, 1:] == d["dtheta"][:, 1:])      # only the axis with flicker
+
+
+def test_the_linear_model_integrates_the_flicker_sum():
+    """A level strapdown at rest with a flicker gyro x (east): over 60 s the
+    tilt variance is that of the integral of the stationary sum, ``sum 2
+    sigma_n^2 tau_n^2 (T / tau_n - 1 + exp(-T / tau_n))`` (``sigma_n^2 T^2``
+    for ``T << tau_n``), within the Earth-rate and Schuler couplings (< 1e-2
+    at 60 s)."""
+    B = 0.003 * DEG_PER_H
+    imu = ImuErrors("fl", gyro=SensorErrors(flicker=[B, 0.0, 0.0], flicker_band=(10.0, 3600.0)))
+    base = load_scenario(model("scenarios", "paper_6pos_imu1.toml"))
+    sc = replace(base, imus=(imu,), scheme=None, duration=60.0, initial=replace(base.initial,
+                 attitude=np.zeros(3), velocity=np.zeros(3), position=np.zeros(3)))
+    T = 60.0
+    r = propagate_scenario(sc, times=[0.0, T])
+    var = float(np.asarray(r.y_var)[-1, 6])
+    want = sum(2 * sg[0] ** 2 * tau ** 2 * (T / tau - 1 + math.exp(-T / tau)) for tau, sg in imu.gyro.flicker_terms())
+    assert var == pytest.approx(want, rel=1e-2)
+    assert "imu1.gyro_flicker" in budget_scenario(replace(sc, duration=600.0), times=(600.0,)).to_csv()

@@ -20,10 +20,12 @@ from .units import parse, parse_matrix, parse_vector
 # ---------------------------------------------------------------- IMU sets
 _GYRO_KEYS = {"bias": "rate", "arw": "arw", "scale": "ratio", "asymmetry": "ratio",
               "misalignment": "angle", "bias_instability": "rate", "correlation_time": "time",
-              "rate_random_walk": "rrw", "g_sensitivity": "g_sensitivity", "bias_per_kelvin": "rate"}
+              "rate_random_walk": "rrw", "g_sensitivity": "g_sensitivity", "bias_per_kelvin": "rate",
+              "flicker": "rate", "flicker_band": "time"}
 _ACCEL_KEYS = {"bias": "accel", "vrw": "vrw", "scale": "ratio", "asymmetry": "ratio",
                "misalignment": "angle", "bias_instability": "accel", "correlation_time": "time",
-               "accel_random_walk": "arw_accel", "k2": "k2", "bias_per_kelvin": "accel"}
+               "accel_random_walk": "arw_accel", "k2": "k2", "bias_per_kelvin": "accel",
+               "flicker": "accel", "flicker_band": "time"}
 ASYMMETRY_CONVENTIONS = ("half-difference", "full-difference")
 
 
@@ -44,6 +46,11 @@ def _sensor(table: dict[str, Any], keys: dict[str, str], white_key: str, rw_key:
                                      "[[\"0.001 deg/h/g\", \"0 deg/h/g\", \"0 deg/h/g\"], ...]")
             kw["g_sensitivity"] = [[at(parse, x, kind, f"{w}[{i}][{j}]") for j, x in enumerate(r)]
                                    for i, r in enumerate(v)]
+        elif key == "flicker_band":
+            v = table[key]
+            if not isinstance(v, list) or len(v) != 2:
+                raise ModelFileError(f"{w}: expected 2 averaging times [from, to] such as [\"10 s\", \"10 h\"]")
+            kw["flicker_band"] = tuple(at(parse, x, kind, f"{w}[{i}]") for i, x in enumerate(v))
         elif key == "correlation_time":
             kw["correlation_time"] = at(parse, table[key], kind, w)
             if not kw["correlation_time"] > 0:
@@ -51,7 +58,7 @@ def _sensor(table: dict[str, Any], keys: dict[str, str], white_key: str, rw_key:
         else:
             name = {"asymmetry": "asym", white_key: "white", rw_key: "random_walk"}.get(key, key)
             kw[name] = at(parse_vector, table[key], kind, w)
-            if name in ("white", "random_walk", "bias_instability") and (kw[name] < 0).any():
+            if name in ("white", "random_walk", "bias_instability", "flicker") and (kw[name] < 0).any():
                 raise ModelFileError(f"{w}: a noise density or sigma must not be negative, got {table[key]!r}")
     if "asym" in kw and halve_asym:
         kw["asym"] = kw["asym"] / 2.0

@@ -92,6 +92,8 @@ def _kind_of(term: str) -> str:
         return f"{head}.{parts[0]}_{parts[1]}"
     if len(parts) == 3 and parts[1] == "gm":
         return f"{head}.{parts[0]}_bias_instability"
+    if len(parts) == 3 and parts[1].startswith("fl") and parts[1][2:].isdigit():   # imu1.gyro_fl3_x
+        return f"{head}.{parts[0]}_flicker"
     return term
 
 

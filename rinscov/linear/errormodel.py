@@ -360,6 +360,16 @@ class ErrorModel:
                 else:
                     lay[sensor + "_gm"] = None
             self.imu_layout.append(lay)
+        self.flicker_layout: list[tuple[int, str, slice, list[tuple[float, FloatArray]]]] = []
+        """Per IMU and triad with a flicker bias: (IMU index, sensor, slice of
+        ``imu{k}.{sensor}_fl{n}_{x,y,z}``, the Gauss-Markov terms (tau, sigma (3,)))."""
+        for k, imu in enumerate(sc.imus):
+            for sensor in ("gyro", "accel"):
+                terms = getattr(imu, sensor).flicker_terms() if sc.gauss_markov else []
+                if terms:
+                    self.flicker_layout.append((k, sensor, slice(len(names), len(names) + 3 * len(terms)), terms))
+                    names += [f"imu{k + 1}.{sensor}_fl{n}_{a}" for n in range(len(terms)) for a in "xyz"]
+                    decay += [1.0 / tau for tau, _ in terms for _a in "xyz"]
         measures_log = sc.aiding is not None and any(m.kind == "velocity_log" for m in sc.aiding.measurements)
         self.log = sc.log if "external" in uses or measures_log else None
         self.log_layout: dict[str, slice | None] = {}
@@ -436,6 +446,10 @@ class ErrorModel:
                     st = tuple(range(gm.start, gm.stop))
                     noises.append(NoiseSource(f"{tag}.{sensor}_bias_instability", "sensor", k, sensor, st,
                                               tuple(2.0 * se.bias_instability**2 / se.correlation_time)))
+        for k, sensor, sl, terms in self.flicker_layout:
+            dens = tuple(float(2.0 * sg[a] ** 2 / tau) for tau, sg in terms for a in range(3))
+            noises.append(NoiseSource(f"imu{k + 1}.{sensor}_flicker", "sensor", k, sensor,
+                                      tuple(range(sl.start, sl.stop)), dens))
         if self.log is not None:
             if np.any(self.log.noise > 0):
                 noises.append(NoiseSource("log.noise", "nav", -1, "log"))
@@ -750,6 +764,12 @@ class ErrorModel:
                 wk = w[:, k][:, None, None]
                 out[:, PSI, sl.start - nn:sl.stop - nn] = wk * G
                 out[:, DV, sl.start - nn:sl.stop - nn] = wk * A
+        for k, sensor, sl, fterms in self.flicker_layout:
+            rows, sign = (PSI, -1.0) if sensor == "gyro" else (DV, 1.0)
+            wk = w[:, k][:, None, None]
+            for n in range(len(fterms)):
+                c0 = sl.start - nn + 3 * n
+                out[:, rows, c0:c0 + 3] = sign * wk * C_np[k]
         if self.higher_layout and constants:
             # d omega_p += G f_p, d f_i += k2_i f_i^2, d x_p += b_T dT(t): resolved like every sensor error
             dT = self.scenario.temperature.delta(np.atleast_1d(np.asarray(t, dtype=float)))
@@ -948,6 +968,8 @@ class ErrorModel:
             for sensor in ("gyro", "accel"):
                 if lay[sensor + "_gm"] is not None:
                     s[lay[sensor + "_gm"]] = getattr(imu, sensor).bias_instability
+        for _, _, sl, terms in self.flicker_layout:
+            s[sl] = np.concatenate([sg for _, sg in terms])
         if self.log is not None and self.log_layout["current"] is not None:
             s[self.log_layout["current"]] = self.log.current_sigma
         # lever arms: the RMS of the uncompensated arm and the survey error

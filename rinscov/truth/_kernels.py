@@ -813,6 +813,30 @@ def inject(m, dt, res, ep, ept, sst, need, nbuf, contrib, out):
             out[s, i] = y
 
 
+@njit(**_JIT_ALLOC)
+def flicker_advance(m, dt, fpar, fst, fg, contrib, reset):
+    """Step IMU ``m``'s flicker Gauss-Markov biases (``fpar[m, s, n]`` = tau,
+    sigma x, y, z; states ``fst[m, s, n]``) over one sample with normals of
+    its own Generator ``fg`` and add their integral (trapezoid of the end
+    values) to ``contrib`` (2, 3), zeroed first when ``reset`` (no other
+    bias state wrote it this sample)."""
+    if reset:
+        for s in range(2):
+            for i in range(3):
+                contrib[s, i] = 0.0
+    for s in range(2):
+        for n in range(fpar.shape[2]):
+            if fpar[m, s, n, 1] == 0.0 and fpar[m, s, n, 2] == 0.0 and fpar[m, s, n, 3] == 0.0:
+                continue
+            phi = math.exp(-dt / fpar[m, s, n, 0])
+            kk = math.sqrt(1.0 - phi * phi)
+            for i in range(3):
+                b0 = fst[m, s, n, i]
+                b1 = phi * b0 + fpar[m, s, n, 1 + i] * kk * fg.standard_normal()
+                fst[m, s, n, i] = b1
+                contrib[s, i] += 0.5 * (b0 + b1) * dt
+
+
 @njit(**_JIT)
 def higher_order(m, a, b, res, hp, tp):
     """Add IMU ``m``'s g-sensitive, second-order and temperature errors to its
@@ -1284,7 +1308,7 @@ def draw_white(g, m, nbuf):
 @njit(**_JIT_ALLOC)
 def run(i0, n, fs, mode, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
         ep, ept, sst, gens, need, sstart, sw, sper, selst, nav, truth, gl, nsub, order, oevery, out, orow,
-        dmp, dst, lgen, lgp, lgs, mmu, hp, tp):
+        dmp, dst, lgen, lgp, lgs, mmu, hp, tp, fpar, fst, fgens):
     """Generate, corrupt and navigate samples ``i0 .. i0 + n - 1``.
 
     Horizontal damping: ``dmp`` is ``[k1, k2, a, tau2, kappa, P, starts (P),
@@ -1314,7 +1338,8 @@ def run(i0, n, fs, mode, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
     ``C_bp`` as always.
 
     ``hp``, ``tp``: the g-sensitive, second-order and temperature errors
-    (:func:`higher_order`), added in the sensor frame before :func:`inject`.
+    (:func:`higher_order`), added in the sensor frame before :func:`inject`;
+    ``fpar``, ``fst``, ``fgens``: the flicker biases (:func:`flicker_advance`).
     """
     n_imu = mfl.shape[0]
     nbuf = np.zeros((n_imu, 18))
@@ -1332,7 +1357,12 @@ def run(i0, n, fs, mode, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
     P = sstart.shape[0]
     has_mu = np.zeros(n_imu, dtype=np.bool_)
     has_hp = np.zeros(n_imu, dtype=np.bool_)
+    has_fl = np.zeros(n_imu, dtype=np.bool_)
     for m in range(n_imu):
+        for s_ in range(2):
+            for c in range(fpar.shape[2]):
+                if fpar[m, s_, c, 1] != 0.0 or fpar[m, s_, c, 2] != 0.0 or fpar[m, s_, c, 3] != 0.0:
+                    has_fl[m] = True
         for c in range(18):
             if hp[m, c] != 0.0:
                 has_hp[m] = True
@@ -1371,6 +1401,8 @@ def run(i0, n, fs, mode, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
             if bias_states[0]:
                 draw_bias_normals(gens[0], 0, need, nbuf)
                 advance_sensor_states(0, dt_nom, ep, ept, sst, need, nbuf, contrib[0])
+            if has_fl[0]:
+                flicker_advance(0, dt_nom, fpar, fst, fgens[0], contrib[0], not bias_states[0])
             if need[0, 0] != 0:
                 draw_white(gens[0], 0, nbuf)
             jump = generate(0, a, b, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms, gl, nsub, res)
@@ -1409,6 +1441,8 @@ def run(i0, n, fs, mode, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
                 if bias_states[m]:
                     draw_bias_normals(gens[m], m, need, nbuf)
                     advance_sensor_states(m, dt_nom, ep, ept, sst, need, nbuf, contrib[m])
+                if has_fl[m]:
+                    flicker_advance(m, dt_nom, fpar, fst, fgens[m], contrib[m], not bias_states[m])
                 if w > 0.0:
                     if need[m, 0] != 0:
                         draw_white(gens[m], m, nbuf)
@@ -1458,7 +1492,7 @@ def run(i0, n, fs, mode, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
 
 @njit(**_JIT_ALLOC)
 def gen_run(m, i0, n, fs, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
-            ep, ept, sst, gens, need, truth, gl, nsub, ideal, measured, cbp, hp, tp):
+            ep, ept, sst, gens, need, truth, gl, nsub, ideal, measured, cbp, hp, tp, fpar, fst, fgens):
     """Ideal (``ideal[ii]`` (4, 3): int omega, int f, int |omega|, int |f|)
     and measured (``measured[ii]`` (2, 3)) increments of IMU ``m`` for samples
     ``i0 .. i0 + n - 1``, and ``C_bp`` at each sample end."""
@@ -1478,6 +1512,7 @@ def gen_run(m, i0, n, fs, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
         if need[m, 1] != 0 or need[m, 2] != 0:
             draw_bias_normals(gens[m], m, need, nbuf)
             advance_sensor_states(m, dt_nom, ep, ept, sst, need, nbuf, contrib)
+        flicker_advance(m, dt_nom, fpar, fst, fgens[m], contrib, not (need[m, 1] != 0 or need[m, 2] != 0))
         if need[m, 0] != 0:
             draw_white(gens[m], m, nbuf)
         generate(m, a, b, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms, gl, nsub, res)

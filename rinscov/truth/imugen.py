@@ -251,7 +251,8 @@ def prior_increments(config: TruthConfig, imu: int, n_prior: int = 2) -> tuple[F
     cbp = np.zeros((n_prior, 3, 3))
     K.gen_run(imu, -n_prior, n_prior, fs, kind, vf, *mounts.kernel_args(), mst, ms, *errs.kernel_args(),
               np.zeros((m, 2, 3, 3)), gens, need, truth, gauss_legendre(config.quadrature_nodes),
-              subdivisions(config, timelines_of(config)), ideal, meas, cbp, *errs.higher_args())
+              subdivisions(config, timelines_of(config)), ideal, meas, cbp, *errs.higher_args(),
+              np.zeros((m, 2, 1, 4)), np.zeros((m, 2, 1, 3)), gens)
     return ideal[:, 0], ideal[:, 1], cbp
 
 
@@ -292,7 +293,8 @@ def sensor_data(config: TruthConfig, imu: int = 0, n_samples: int | None = None,
         c = min(chunk, n - i0)
         K.gen_run(imu, i0, c, float(config.sample_rate), kind, vf, *mounts.kernel_args(), mst, ms,
                   *errs.kernel_args(), *streams.kernel_args(), truth, gl, subdivisions(config, tls),
-                  ideal[i0:i0 + c], meas[i0:i0 + c], cbp[i0:i0 + c], *errs.higher_args())
+                  ideal[i0:i0 + c], meas[i0:i0 + c], cbp[i0:i0 + c], *errs.higher_args(),
+                  *streams.flicker_args())
     return dict(time=np.arange(n + 1) / config.sample_rate, dtheta=ideal[:, 0], dv=ideal[:, 1],
                 abs_dtheta=ideal[:, 2], abs_dv=ideal[:, 3], measured_dtheta=meas[:, 0],
                 measured_dv=meas[:, 1], C_bp=cbp)

@@ -135,8 +135,26 @@ class NoiseStreams:
                 self.sst[m, 0, 0] = g.bias_instability * z[:3]
                 self.sst[m, 1, 0] = f.bias_instability * z[3:]
 
+        # flicker: a sum of Gauss-Markov biases per triad (rinscov.imu.SensorErrors.flicker_terms), from
+        # streams of their own, so that a flicker term leaves every other draw of the run as it was
+        nf = max([len(getattr(i, s).flicker_terms()) for i in imus for s in ("gyro", "accel")] + [0])
+        self.fpar = np.zeros((len(imus), 2, max(nf, 1), 4))       # tau, sigma x, y, z
+        self.fpar[:, :, :, 0] = 1.0
+        self.fst = np.zeros((len(imus), 2, max(nf, 1), 3))
+        root = seed_sequence
+        fl_seq = np.random.SeedSequence(root.entropy, spawn_key=tuple(root.spawn_key) + (0xF11C,))
+        self.flicker_generators = tuple(np.random.Generator(np.random.PCG64(c)) for c in fl_seq.spawn(len(imus)))
+        for m, imu in enumerate(imus):
+            for si, sen in enumerate(("gyro", "accel")):
+                for n, (tau, sg) in enumerate(getattr(imu, sen).flicker_terms()):
+                    self.fpar[m, si, n] = (tau, *sg)
+                    self.fst[m, si, n] = sg * self.flicker_generators[m].standard_normal(3)
+
     def kernel_args(self) -> tuple[FloatArray, tuple[np.random.Generator, ...], NDArray[np.int64]]:
         return self.sst, self.generators, self.need
+
+    def flicker_args(self) -> tuple[FloatArray, FloatArray, tuple[np.random.Generator, ...]]:
+        return self.fpar, self.fst, self.flicker_generators
 
 
 def draw_sensor(se: SensorErrors, rng: np.random.Generator, draw: str = "normal") -> SensorErrors:

@@ -165,7 +165,8 @@ class TruthRun:
               self.mst, self.ms, *self.errs.kernel_args(), *self.streams.kernel_args(),
               self.sstart, self.sw, self.sper, self.selst, self.nav, self.truth, self.gl,
               self.nsub, ALGORITHMS[c.algorithm], c.output_every, self.out, self.orow,
-              self.dmp, self.dst, self.lgen, self.lgp, self.lgs, self.mmu, *self.errs.higher_args())
+              self.dmp, self.dst, self.lgen, self.lgp, self.lgs, self.mmu, *self.errs.higher_args(),
+              *self.streams.flicker_args())
         self.i = i0 + n
 
     def advance(self, i_end: int, progress: Callable[[int, int], object] | None = None,
