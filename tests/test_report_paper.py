@@ -137,11 +137,12 @@ def test_committed_report_holds_the_mounting_and_turntable_tolerances():
     for r in tt["rows"][:1] + tt["rows"][-1:]:
         assert r[2] > r[1] and r[5] > r[1], r
         for k, make in ((3, tolerances.encoder), (6, tolerances.tilt)):
-            if r[k] is not None:                        # None: beyond 1 deg
+            if r[k] != tolerances.BEYOND:
                 assert tolerances._sigma(joint, pol[r[0]], 0.0, make(r[k] * ARCSEC)) == pytest.approx(
                     1.1 * r[1], rel=1e-6)
         assert tolerances._sigma(joint, pol[r[0]], 0.0, tolerances.tilt(r[7] * ARCSEC)) == pytest.approx(
             single, rel=5e-3)
+        assert r[4] == tolerances.BEYOND          # the encoder never costs the joint scheme its advantage
     page = open(os.path.join(ROOT, "reports", "paper", "report.md")).read()
     assert "within the 1 % / 10 m / 0.05 arcsec rule" in page
 

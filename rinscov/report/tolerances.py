@@ -104,6 +104,8 @@ def _truth_check(sc: "Scenario") -> dict[str, float]:
 
 LIMIT_ARCSEC = 3600.0
 """Limits beyond 1 deg are not given: the error model is first order in the angles (arcsec)."""
+BEYOND = "beyond 1 deg"
+"""What the turntable table shows for a limit past :data:`LIMIT_ARCSEC`."""
 
 
 def alignment_for(level: float, sigma0: float, sigma_ref: float, e_ref: float,
@@ -167,7 +169,7 @@ def turntable_table(T: Mapping[str, Any]) -> tuple[list[str], list[list[object]]
     cols = ["fusion policy", "perfect turntables", f"encoder harmonics {e:g} arcsec", "encoder for +10 % (arcsec)",
             "encoder at which one RINS is as good (arcsec)", f"axis tilt {e:g} arcsec", "tilt for +10 % (arcsec)",
             "tilt at which one RINS is as good (arcsec)"]
-    return cols, [list(r) for r in T["turntable_rows"]]
+    return cols, [[BEYOND if v is None else v for v in r] for r in T["turntable_rows"]]
 
 
 def text(T: Mapping[str, Any]) -> str:
