@@ -185,19 +185,23 @@ def physical_rows(obj: Scheme | JointSchedule, claims: Sequence["modulation.Clai
     return out
 
 
-def _claim_with_motion(tl: "Timeline", motion: "Motion", pieces: Sequence[tuple[float, float,
-                       float]], term: str, comps: Sequence[int], mode: str, lat: float) -> tuple[FloatArray, float]:
-    """(integral (3,), residual) of one claim over weighted ``pieces`` (a, b,
-    w) of ``tl`` with the true ``motion``, by quadrature."""
+def _claims_with_motion(tl: "Timeline", motion: "Motion", pieces: Sequence[tuple[float, float, float]],
+                        terms: Sequence[str], mode: str, lat: float
+                        ) -> tuple[dict[str, FloatArray], dict[modulation.InputKey, float]]:
+    """Integrals (3,) of ``terms`` and the input magnitudes over weighted
+    ``pieces`` (a, b, w) of ``tl`` with the true ``motion``, by quadrature (one
+    pass for all terms)."""
     from .modulation.quadrature import quadrature_integrals_and_magnitudes
-    total = np.zeros(3)
+    total = {t: np.zeros(3) for t in terms}
     absin: dict[modulation.InputKey, float] = {}
     for a, b, w in pieces:
-        ints, ab = quadrature_integrals_and_magnitudes(tl, a, b, lat=lat, mode=mode, terms=(term,), motion=motion)
-        total += w * ints[term]
+        ints, ab = quadrature_integrals_and_magnitudes(tl, a, b, lat=lat, mode=mode, terms=tuple(terms),
+                                                       motion=motion)
+        for t in terms:
+            total[t] += w * ints[t]
         for key, v in ab.items():
             absin[key] = absin.get(key, 0.0) + w * v
-    return total, modulation.residual(total, comps, absin, term)
+    return total, absin
 
 
 def with_turntable(rows: Sequence[GateRow], schedule: JointSchedule, sc: "Scenario",
@@ -208,41 +212,60 @@ def with_turntable(rows: Sequence[GateRow], schedule: JointSchedule, sc: "Scenar
     :meth:`rinscov.turntable.TurntableShapes.motion`).  A member scheme's
     claim takes the worst of the IMUs that run it with turntable errors; a
     fused-data claim its own IMU.  The file's drift / acceleration
-    tolerances apply to the equivalent with the true motion too."""
+    tolerances apply to the equivalent with the true motion too.
+
+    Parameters
+    ----------
+    rows : the claims of the schedule's file, as :func:`check_files` made them
+    schedule : the scenario's JointSchedule
+    sc : the Scenario with the turntable errors
+    imus : one ImuErrors per IMU (or one for all): the values of the equivalent
+    """
     from dataclasses import replace as _replace
 
     from .timeline import Timeline
     canc = schedule.cancels
     sels: dict[str, Selector] = {}
-    out = []
-    for r in rows:
-        term, comps = modulation.parse_claim(r.claim)
+    cache: dict[tuple[int, str | None, str], tuple[dict[str, FloatArray], dict[modulation.InputKey, float]]] = {}
+    wanted: dict[tuple[int, str | None, str], list[str]] = {}
+
+    def subjects(r: GateRow) -> tuple[list[int], str | None]:
         parts = r.subject.split(" / ")
         if len(parts) == 3 and parts[1].startswith("IMU "):          # fused data of one IMU under a policy
             k = int(parts[1][4:]) - 1
-            ks = [k] if sc.turntable_shapes(k) is not None else []
-            policy = parts[2]
-        else:                                                          # a member scheme's own claim
-            ks = [j for j, s in enumerate(schedule.schemes) if s.name == parts[-1]
-                  and sc.turntable_shapes(j) is not None]
-            policy = None
+            return ([k] if sc.turntable_shapes(k) is not None else []), parts[2]
+        return [j for j, s in enumerate(schedule.schemes) if s.name == parts[-1]     # a member scheme's claim
+                and sc.turntable_shapes(j) is not None], None
+
+    for r in rows:                   # what to integrate, grouped per (IMU, policy, mode): one pass each
+        ks, policy = subjects(r)
+        for k in ks:
+            wanted.setdefault((k, policy, r.mode), []).append(modulation.parse_claim(r.claim)[0])
+    for (k, policy, mode), terms in wanted.items():
+        sh = sc.turntable_shapes(k)
+        assert sh is not None
+        if policy is None:
+            tl = Timeline(schedule.schemes[k])
+            pieces: list[tuple[float, float, float]] = [(0.0, tl.period, 1.0)]
+        else:
+            sel = sels.setdefault(policy, Selector(schedule, policy))
+            tl = sel.timelines[k]
+            pieces = [(a, b, float(w[k])) for a, b, w in sel.pieces if w[k] > 0.0]
+        cache[(k, policy, mode)] = _claims_with_motion(tl, sh.motion(tl), pieces, list(dict.fromkeys(terms)), mode,
+                                                       sc.latitude)
+    out = []
+    for r in rows:
+        ks, policy = subjects(r)
         if not ks:
             out.append(r)
             continue
+        term, comps = modulation.parse_claim(r.claim)
         worst = (-1.0, np.zeros(3), 0)
         for k in ks:
-            sh = sc.turntable_shapes(k)
-            assert sh is not None
-            if policy is None:
-                tl = Timeline(schedule.schemes[k])
-                pieces: list[tuple[float, float, float]] = [(0.0, tl.period, 1.0)]
-            else:
-                sel = sels.setdefault(policy, Selector(schedule, policy))
-                tl = sel.timelines[k]
-                pieces = [(a, b, float(w[k])) for a, b, w in sel.pieces if w[k] > 0.0]
-            integral, res = _claim_with_motion(tl, sh.motion(tl), pieces, term, comps, r.mode, sc.latitude)
+            ints, absin = cache[(k, policy, r.mode)]
+            res = modulation.residual(ints[term], comps, absin, term)
             if res > worst[0]:
-                worst = (res, integral, k)
+                worst = (res, ints[term], k)
         res, integral, k = worst
         imu = imus[k] if len(imus) > 1 else imus[0]
         eq = float(np.linalg.norm(integral[list(comps)])) * abs(modulation.imu_value(imu, term)) / schedule.period

@@ -46,6 +46,7 @@ is an encoder error, modelled above.
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -196,6 +197,14 @@ class _Axis:
     u: FloatArray                # unit vector in the carrier frame (b for base, p for imu)
     basis: tuple[FloatArray, FloatArray]
 
+    @cached_property
+    def P(self) -> FloatArray:
+        return np.outer(self.u, self.u)
+
+    @cached_property
+    def K(self) -> FloatArray:
+        return skew(self.u)
+
 
 def _axes(scheme: Scheme, names: list[str]) -> dict[str, _Axis]:
     """Which frame carries each rotation axis of ``scheme`` (see module doc)."""
@@ -212,11 +221,12 @@ def _axes(scheme: Scheme, names: list[str]) -> dict[str, _Axis]:
                                      "turntable errors need one physical axis per name", key=s.axis)
             prev[1].append(C @ u_p)
             C = C @ rotation(u_p, s.angle)
-    out = {}
     for a in names:
         if a not in seen:
             raise TurntableError(f"scheme {scheme.name!r} never turns about {a}; its turntable has no such axis",
                                  key=a)
+    out = {}
+    for a in seen:             # every axis: one without errors still turns the errors inside it
         frame, dirs, C_first = seen[a]
         fixed_in_b = all(np.max(np.abs(d - dirs[0])) < 1e-9 for d in dirs)
         e1, e2 = _other_axes(a)
@@ -272,22 +282,55 @@ class TurntableShapes:
         ``t -> (C_bp_true (3, 3), omega_bp_p_true (3,))`` with ``C_bp_true = (I
         + [eps x]) C_bp`` and, to first order, ``omega_bp_p_true = omega_bp_p +
         C_pb d(eps)/dt`` (``d eps/dt`` by a central difference of ``h`` rad of
-        the segment's angle, exact to ``h^2``)."""
-        values = self.values
+        the segment's angle, exact to ``h^2``).  Inside a rotation ``eps``
+        follows the update of the module doc with the axis' total error
+        function (all its parameters at their values), which equals the
+        per-parameter shapes summed."""
+        eps0 = self.epsilon_segments()
+        by_axis: dict[str, dict[str, float]] = {}
+        for nm, v in zip(self.names, self.values):
+            a, _, p = nm.partition("_")
+            by_axis.setdefault(a, {})[p] = float(v)
+        segs = self.scheme.segments
+        I3 = np.eye(3)
+
+        def rot(ax: _Axis, th: float) -> FloatArray:
+            c, sn = math.cos(th), math.sin(th)
+            return c * I3 + sn * ax.K + (1.0 - c) * ax.P
+
+        def f_total(a: str, ax: _Axis, th: float) -> FloatArray:
+            coef = by_axis.get(a, {})
+            e = coef.get("bias", 0.0) + coef.get("scale", 0.0) * th
+            for p, v in coef.items():
+                if p[0] in "cs" and p[1:].isdigit():
+                    e += v * (math.cos(int(p[1:]) * th) if p[0] == "c" else math.sin(int(p[1:]) * th))
+            t = coef.get("tilt1", 0.0) * ax.basis[0] + coef.get("tilt2", 0.0) * ax.basis[1]
+            return -e * ax.u + t - rot(ax, th) @ t
+
+        def eps_at(k: int, phi: float) -> FloatArray:
+            s = segs[k]
+            if phi == 0.0 or not isinstance(s, Rotate):
+                return eps0[k]
+            ax = self._axes[s.axis]
+            th = float(self._theta0[k])
+            fs, fe = f_total(s.axis, ax, th), f_total(s.axis, ax, th + phi)
+            if ax.carrier == "base":
+                return rot(ax, phi) @ (eps0[k] - fs) + fe
+            return eps0[k] + self.C0[k] @ rot(ax, th).T @ (fe - fs)
 
         def at(t: float) -> tuple[FloatArray, FloatArray]:
-            k = timeline.segment_index(t)
-            phi = timeline.theta(t)
+            _, ks, tau = timeline.locate(np.array([t]))
+            k = int(ks[0])
             C = timeline.C_bp(t)
             w = timeline.omega_bp_p(t)
-            eps = self.shapes(k, phi)[0] @ values
-            rate = float(np.linalg.norm(w))
+            phi = float(timeline._angle_rate(ks, tau)[0][0]) if timeline.moving[k] else 0.0
+            eps = eps_at(k, phi)
             deps = np.zeros(3)
-            if rate > 0.0:
-                s = self.scheme.segments[int(k[0])]
+            if timeline.moving[k]:
+                s = segs[k]
                 sgn = math.copysign(1.0, s.angle) if isinstance(s, Rotate) else 0.0
-                d = (self.shapes(k, phi + h)[0] - self.shapes(k, phi - h)[0]) @ values / (2.0 * h)
-                deps = d * sgn * rate           # d phi / dt = sign(angle) |omega_bp|
+                d = (eps_at(k, phi + h) - eps_at(k, phi - h)) / (2.0 * h)
+                deps = d * sgn * float(np.linalg.norm(w))      # d phi / dt = sign(angle) |omega_bp|
             return C + skew(eps) @ C, w + C.T @ deps
         return at
 

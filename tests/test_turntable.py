@@ -54,18 +54,20 @@ def _random_axis(rng, amp, scale=True):
                       tilt=(amp * rng.normal(), amp * rng.normal()))
 
 
-@pytest.mark.parametrize("name, scale", [("six_position", True), ("four_position", True), ("dual_axis_16", True),
-                                         ("eight_position", False)])
-def test_eps_is_the_exact_gimbal_orientation_to_first_order(name, scale):
+@pytest.mark.parametrize("name, scale, only", [("six_position", True, None), ("four_position", True, None),
+                                               ("dual_axis_16", True, None), ("dual_axis_16", True, "x"),
+                                               ("dual_axis_16", True, "z"), ("eight_position", False, None)])
+def test_eps_is_the_exact_gimbal_orientation_to_first_order(name, scale, only):
     """A single-axis turntable is ``R(z', theta - e(theta))``; the dual-axis
     gimbal (outer z in b, inner x in p) ``R(z', a - e_z(a)) R(x', b - e_x(b))``
     with the tilted axes z', x'.  ``eps`` agrees with ``vee(C_true C_nom^T)``
     to first order: the difference is second order (it falls 10x when the
-    errors do)."""
+    errors do).  With errors on one gimbal axis only, the other one still
+    turns them (the outer axis carries the inner one's errors)."""
     rng = np.random.default_rng(7)
     sc = load_scheme(model("schemes", f"{name}.toml"))
     tl = Timeline(sc)
-    axes = sorted({s.axis for s in sc.segments if isinstance(s, Rotate)})
+    axes = sorted({s.axis for s in sc.segments if isinstance(s, Rotate)}) if only is None else [only]
     worst = []
     for amp in (1e-5, 1e-6):
         tt = Turntable({a: _random_axis(rng, amp, scale) for a in axes})
@@ -78,11 +80,33 @@ def test_eps_is_the_exact_gimbal_orientation_to_first_order(name, scale):
                 if a in tt.axes:
                     e = tt.axes[a]
                     C = C @ rotation(_tilted(a, e), acc[a] - _reading_error(e, acc[a]))
+                else:
+                    C = C @ rotation(unit_axis(a), acc[a])
             rel = max(rel, float(np.max(np.abs(_vee(C @ tl.C0[k].T) - eps[k])) / np.max(np.abs(eps[k]))))
             if isinstance(s, Rotate):
                 acc[s.axis] += s.angle
         worst.append(rel)
     assert worst[0] < 3e-5 and worst[1] < 0.3 * worst[0] + 1e-9, worst
+
+
+def test_the_motion_inside_a_rotation_is_the_sum_of_the_shapes():
+    """The gate's true motion (the axis' total error function) against the
+    per-parameter shapes summed, at 300 times of three cycles with a lag: the
+    same numbers summed in another order (round-off, 1e-11 of eps)."""
+    from rinscov.frames import skew
+    rng = np.random.default_rng(3)
+    for name, axes in (("six_position", "z"), ("dual_axis_16", "xz"), ("dual_axis_16", "x")):
+        sc = load_scheme(model("schemes", f"{name}.toml"))
+        tl = Timeline(sc, lag=17.0)
+        tt = Turntable({a: AxisErrors(encoder_bias=1e-5, encoder_harmonics=((1, 2e-5, -1e-5), (2, 1e-5, 0.0)),
+                                      tilt=(3e-5, -2e-5)) for a in axes})
+        sh = shapes_of(sc, tt, tl.C0)
+        mot = sh.motion(tl)
+        for t in rng.uniform(0.0, 3 * tl.period, 300):
+            C, _ = mot(t)
+            eps = sh.shapes(tl.segment_index(t), tl.theta(t))[0] @ sh.values
+            Cn = tl.C_bp(t)
+            assert np.max(np.abs(C - Cn - skew(eps) @ Cn)) < 1e-11 * np.max(np.abs(eps))
 
 
 def test_a_single_axis_stop_in_closed_form():
@@ -273,31 +297,28 @@ def test_check_of_a_scenario_gives_the_closed_form_residuals_on_the_true_motion(
     c1, 3 s1, 0)``.  The tilt t turns it by ``(I - R(theta)) t``, which adds
     ``(0, 0, 5 t2) Ts`` to the x bias and ``(0, 0, -5 t1) Ts`` to the y bias
     (as for one full turn, previous test).  Residual: the norm over the 5 Ts
-    of data."""
+    of data.  A drift tolerance below what they leave fails exactly the gyro
+    claims on the true motion."""
     from rinscov import gate
-    base = open(model("scenarios", "paper_joint.toml")).read().replace('"../', '"' + model("") + '/')
-    p = tmp_path / "tt.toml"
-    c1, s1, t1, t2 = 6.0, -4.0, 10.0, 5.0
-    p.write_text(base + f'\n[turntable.imu2.z]\nencoder_bias = "20 arcsec"\ntilt = ["{t1} arcsec", "{t2} arcsec"]\n'
-                 f'encoder_harmonics = [[1, "{c1} arcsec", "{s1} arcsec"]]\n')
-    rep = gate.check_files([str(p)], position=False)
-    mine = [r for r in rep.rows if r.turntable_residual is not None]
-    assert mine and all(" / IMU 1 / " not in r.subject for r in mine)
-    assert rep.passed
-    want = {"x": math.sqrt((3 * s1) ** 2 + (2 * c1) ** 2 + (5 * t2) ** 2) * ARCSEC / 5.0,
-            "y": math.sqrt((2 * c1) ** 2 + (3 * s1) ** 2 + (5 * t1) ** 2) * ARCSEC / 5.0}
-    for claim in ("gyro_bias_x", "gyro_bias_y", "accel_bias_x", "accel_bias_y"):
-        r = next(r for r in mine if r.subject.endswith("IMU 2 / paper") and r.claim == claim)
-        assert r.turntable_residual == pytest.approx(want[claim[-1]], rel=1e-9), claim
-    # a drift tolerance below what the turntable leaves fails the claim
-    tight = tmp_path / "tight.toml"
     sched = open(model("schemes", "joint_six_position.toml")).read().replace(
         '"six_position.toml"', '"' + model("schemes", "six_position.toml") + '"')
     (tmp_path / "sched.toml").write_text(sched.replace("tolerance = 1e-9", 'tolerance = 1e-9\n'
                                                        'drift_tolerance = "1e-9 deg/h"'))
     raw = open(model("scenarios", "paper_joint.toml")).read().replace(
         '"../schemes/joint_six_position.toml"', '"' + str(tmp_path / "sched.toml") + '"')
-    tight.write_text(raw.replace('"../', '"' + model("") + '/') + p.read_text()[len(base):])
-    rows = gate.check_files([str(tight)], position=False).rows
-    r = next(r for r in rows if r.subject.endswith("IMU 2 / paper") and r.claim == "gyro_bias_x")
-    assert r.turntable_equivalent > 1e-9 * math.radians(1.0) / 3600.0 and not r.passed
+    c1, s1, t1, t2 = 6.0, -4.0, 10.0, 5.0
+    p = tmp_path / "tt.toml"
+    p.write_text(raw.replace('"../', '"' + model("") + '/')
+                 + f'\n[turntable.imu2.z]\nencoder_bias = "20 arcsec"\ntilt = ["{t1} arcsec", "{t2} arcsec"]\n'
+                 f'encoder_harmonics = [[1, "{c1} arcsec", "{s1} arcsec"]]\n')
+    rep = gate.check_files([str(p)], position=False)
+    mine = [r for r in rep.rows if r.turntable_residual is not None]
+    assert mine and all(" / IMU 1 / " not in r.subject for r in mine)
+    want = {"x": math.sqrt((3 * s1) ** 2 + (2 * c1) ** 2 + (5 * t2) ** 2) * ARCSEC / 5.0,
+            "y": math.sqrt((2 * c1) ** 2 + (3 * s1) ** 2 + (5 * t1) ** 2) * ARCSEC / 5.0}
+    for claim in ("gyro_bias_x", "gyro_bias_y", "accel_bias_x", "accel_bias_y"):
+        r = next(r for r in mine if r.subject.endswith("IMU 2 / paper") and r.claim == claim)
+        assert r.turntable_residual == pytest.approx(want[claim[-1]], rel=1e-9), claim
+        # the drift tolerance (1e-9 deg/h) is below what the true motion leaves of a gyro bias
+        assert r.passed == claim.startswith("accel"), claim
+    assert all(r.passed for r in rep.rows if r.turntable_residual is None)

@@ -213,7 +213,18 @@ def quadrature_integrals_and_magnitudes(
         timeline: Timeline | Scheme, t_a: float | None = None, t_b: float | None = None, lat: float = 0.0,
         C_nb: ArrayLike | None = None, mode: str = "rest", terms: Iterable[str] = TERMS,
         motion: Motion | None = None) -> tuple[dict[str, FloatArray], dict[InputKey, float]]:
-    """:func:`quadrature_integrals` and :func:`quadrature_input_magnitudes` in one pass."""
+    """:func:`quadrature_integrals` and :func:`quadrature_input_magnitudes` in one pass.
+
+    Parameters
+    ----------
+    timeline, t_a, t_b, lat, C_nb, mode, terms, motion : as in :func:`quadrature_integrals`
+        (``timeline`` a Timeline or Scheme; ``t_a``, ``t_b`` s; ``lat`` rad;
+        ``C_nb`` (3, 3) or None; ``motion`` callable or None).
+
+    Returns
+    -------
+    (dict term -> (3,) array, dict (sensor, j) -> float)
+    """
     tl = _as_timeline(timeline)
     t_a, t_b = _interval(tl, t_a, t_b)
     return _quadrature(tl, t_a, t_b, lat, C_nb, mode, terms, motion=motion)
