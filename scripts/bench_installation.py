@@ -3,7 +3,8 @@
 The paper's joint scheme (``paper_joint.toml``) over ``--hours`` (default
 72 h), one process, CPU seconds, each against the plain scenario:
 
-* the truth at ``--rate`` Hz (default 100), noise-free except for the flicker row;
+* the truth at ``--rate`` Hz (default 100), noise-free but for the last two
+  rows (the flicker row compares with the one before it);
 * the linear covariance propagation at the scenario's step (fast path).
 
 Rows: plain; + IMU 2's mounting and both turntables (encoder harmonics,
@@ -51,8 +52,8 @@ def _variants(sc):
     higher = replace(hand, imus=imus, temperature=Temperature(warmup_kelvin=5.0, cycle_kelvin=2.0))
     flick = replace(higher, imus=tuple(replace(i, gyro=replace(i.gyro, flicker=[0.002 * DEG_PER_H] * 3))
                                        for i in higher.imus))
-    return [("plain", sc), ("+ mounting, turntables", hand), ("+ g, K2, temperature", higher),
-            ("+ flicker gyro bias", flick)]
+    return [("plain", sc, False), ("+ mounting, turntables", hand, False), ("+ g, K2, temperature", higher, False),
+            ("the same with noise", higher, True), ("+ flicker gyro bias", flick, True)]
 
 
 def main() -> None:
@@ -64,13 +65,13 @@ def main() -> None:
     sc = load(os.path.join(str(builtin.models_dir()), "scenarios", "paper_joint.toml"))
     sc = replace(sc, duration=a.hours * 3600.0)
     # compile and warm every path once on a short run
-    for _, v in _variants(replace(sc, duration=600.0)):
+    for _, v, _n in _variants(replace(sc, duration=600.0)):
         truth_of_scenario(v, sample_rate=a.rate, noise=True, output_interval=600.0)
         propagate_scenario(v, times=[0.0, 600.0])
     rows = []
-    for name, v in _variants(sc):
-        tr = _cpu(lambda v=v: truth_of_scenario(v, sample_rate=a.rate, noise="flicker" in name,
-                                                output_interval=600.0))
+    for name, v, noise in _variants(sc):
+        tr = _cpu(lambda v=v, noise=noise: truth_of_scenario(v, sample_rate=a.rate, noise=noise,
+                                                             output_interval=600.0))
         li = _cpu(lambda v=v: propagate_scenario(v, times=np.arange(0.0, v.duration + 1.0, 3600.0)))
         rows.append({"variant": name, "states": ErrorModel(v).n, "truth_cpu_s": tr, "linear_cpu_s": li})
     base = rows[0]
