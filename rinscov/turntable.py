@@ -276,7 +276,6 @@ class TurntableShapes:
             out[i] = _advance(self, int(k[i]), s.axis, float(self._theta0[k[i]]), float(phi[i]), out[i])
         return out
 
-
     def motion(self, timeline: "Timeline", h: float = 1e-6) -> "Callable[[float], tuple[FloatArray, FloatArray]]":
         """The true mount motion along ``timeline`` (this scheme, any lag):
         ``t -> (C_bp_true (3, 3), omega_bp_p_true (3,))`` with ``C_bp_true = (I
@@ -406,7 +405,7 @@ def shapes_of(scheme: Scheme, turntable: Turntable, C0: FloatArray) -> Turntable
             eps = _advance(b, k, s.axis, acc[s.axis], s.angle, eps)
             acc[s.axis] += s.angle
     scale = max(1.0, float(np.max(np.abs(start))))
-    bad = np.max(np.abs(eps - start[0]), axis=0) > 1e-9 * scale
+    bad = np.max(np.abs(eps - start[0]), axis=0, initial=0.0) > 1e-9 * scale
     if np.any(bad):
         j = int(np.nonzero(bad)[0][0])
         a = names[j].partition("_")[0]
