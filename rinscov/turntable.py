@@ -404,7 +404,7 @@ def shapes_of(scheme: Scheme, turntable: Turntable, C0: FloatArray) -> Turntable
             theta0[k] = acc[s.axis]
             eps = _advance(b, k, s.axis, acc[s.axis], s.angle, eps)
             acc[s.axis] += s.angle
-    scale = max(1.0, float(np.max(np.abs(start))))
+    scale = max(1.0, float(np.max(np.abs(start), initial=0.0)))
     bad = np.max(np.abs(eps - start[0]), axis=0, initial=0.0) > 1e-9 * scale
     if np.any(bad):
         j = int(np.nonzero(bad)[0][0])
