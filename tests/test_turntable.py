@@ -218,6 +218,8 @@ def test_errors_that_do_not_repeat_or_axes_the_scheme_lacks_are_refused():
     C0 = Timeline(sc).C0
     with pytest.raises(TurntableError, match="never turns about x"):
         shapes_of(sc, Turntable({"x": AxisErrors(encoder_bias=1e-5)}), C0)
+    empty = shapes_of(sc, Turntable({"z": AxisErrors()}), C0)           # no error source: no shape
+    assert empty.start.shape == (len(sc.segments), 3, 0) and not np.any(empty.epsilon_segments())
     cont = load_scheme(model("schemes", "continuous.toml"))
     net = sum(s.angle for s in cont.segments if isinstance(s, Rotate))
     if abs(net) > 1.0:                       # a one-way rotation: a scale error accumulates
