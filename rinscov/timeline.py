@@ -276,18 +276,27 @@ class Timeline:
                                 float(min(b - self.starts[k], self.durations[k]))))
         return out
 
-    def moments(self, k: int, tau_a: float, tau_b: float) -> Moments:
-        """Closed-form :class:`Moments` of segment ``k`` over ``[tau_a, tau_b]``."""
-        m = np.zeros(5)
+    def harmonic_moments(self, k: int, tau_a: float, tau_b: float, order: int = 2) -> FloatArray:
+        """``[int dt, int cos theta dt, int sin theta dt, ..., int cos(order theta) dt,
+        int sin(order theta) dt]`` (2 order + 1,) over ``[tau_a, tau_b]`` of segment
+        ``k``, s, in closed form (Fresnel integrals on accelerating pieces)."""
+        m = np.zeros(2 * order + 1)
         for j in range(3):
             ps, pl = self.p_start[k, j], self.p_len[k, j]
             sa, sb = max(tau_a, ps) - ps, min(tau_b, ps + pl) - ps
             if sb <= sa:
                 continue
             th, w, a = self.p_theta[k, j], self.p_rate[k, j], self.p_acc[k, j]
-            c1, s1 = _trig_moments(1, th, w, a, sa, sb)
-            c2, s2 = _trig_moments(2, th, w, a, sa, sb)
-            m += (sb - sa, c1, s1, c2, s2)
+            m[0] += sb - sa
+            for h in range(1, order + 1):
+                c, sn = _trig_moments(h, th, w, a, sa, sb)
+                m[2 * h - 1] += c
+                m[2 * h] += sn
+        return m
+
+    def moments(self, k: int, tau_a: float, tau_b: float) -> Moments:
+        """Closed-form :class:`Moments` of segment ``k`` over ``[tau_a, tau_b]``."""
+        m = self.harmonic_moments(k, tau_a, tau_b, 2)
         th_a, _ = self._angle_rate(np.array([k]), np.array([tau_a]))
         th_b, _ = self._angle_rate(np.array([k]), np.array([tau_b]))
         if tau_b >= self.durations[k]:

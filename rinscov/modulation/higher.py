@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike
 
 from ..checks import FloatArray
 from ..schemes import Scheme
-from ..timeline import Timeline, _trig_moments
+from ..timeline import Timeline
 from .closed import term_integrals
 from .inputs import _as_timeline, _check_mode, _interval, vehicle_input_b
 from .terms import ModulationError
@@ -39,24 +39,6 @@ def _accel_twin(term: str) -> str:
     return f"accel_scale_{i}" if i == j else f"accel_mis_{i}{j}"
 
 
-def _moments(tl: Timeline, k: int, ta: float, tb: float) -> FloatArray:
-    """``[int 1, int cos th, int sin th, ..., int cos 3th, int sin 3th]`` (7,) over
-    local ``[ta, tb]`` of segment ``k``, exact."""
-    out = np.zeros(7)
-    for j in range(3):
-        ps, pl = tl.p_start[k, j], tl.p_len[k, j]
-        sa, sb = max(ta, ps) - ps, min(tb, ps + pl) - ps
-        if sb <= sa:
-            continue
-        th, w, a = tl.p_theta[k, j], tl.p_rate[k, j], tl.p_acc[k, j]
-        out[0] += sb - sa
-        for m in (1, 2, 3):
-            c, s = _trig_moments(m, th, w, a, sa, sb)
-            out[2 * m - 1] += c
-            out[2 * m] += s
-    return out
-
-
 def _k2_closed(tl: Timeline, t_a: float, t_b: float, f_b: FloatArray, i: int) -> FloatArray:
     total = np.zeros(3)
     e = np.eye(3)[i]
@@ -68,7 +50,7 @@ def _k2_closed(tl: Timeline, t_a: float, t_b: float, f_b: FloatArray, i: int) ->
         a = G.T @ f_b
         b0, b1, b2 = h @ P.T @ a, h @ Q.T @ a, h @ S.T @ a
         v0, v1, v2 = P @ h, Q @ h, S @ h
-        M = _moments(tl, k, ta, tb)
+        M = tl.harmonic_moments(k, ta, tb, 3)
         m0, c1, s1, c2, s2, c3, s3 = M
         # <c^p s^q> in terms of the moments (products of cos and sin up to degree 3)
         cc = 0.5 * (m0 + c2)
