@@ -22,7 +22,7 @@ from rinscov.io.scenariofiles import load_scenario
 from rinscov.linear.budget import budget_scenario
 from rinscov.linear.errormodel import ErrorModel
 from rinscov.linear.propagate import propagate_scenario
-from rinscov.scenario import Scenario, Temperature, VehicleMotion
+from rinscov.scenario import Temperature, VehicleMotion
 from rinscov.simulation import truth_of_scenario
 
 from conftest import model
@@ -185,7 +185,6 @@ def test_files_and_their_errors(tmp_path, capsys):
         assert want in err and str(p) in err, (extra, err)
     p.write_text(base + '\n[temperature]\nwarmup_kelvin = 8.0\nwarmup_time = "2 h"\ncycle_kelvin = 1.5\n')
     assert load_scenario(p).temperature.delta([0.0])[0] == pytest.approx(8.0)
-    assert isinstance(Scenario, type)
 
 
 @pytest.mark.parametrize("name", ["six_position", "dual_axis_16", "four_position"])

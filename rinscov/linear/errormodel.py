@@ -792,7 +792,9 @@ class ErrorModel:
                 A = np.matmul(C_nb, skew(_tmul(C_nb, f_n)))
             for k, sl, sh in self.turntable_layout:
                 tl = cast(Timeline, self.timelines[k])
-                S = sh.shapes(tl.segment_index(tt), tl.theta(tt))
+                # only a used (stopped) IMU's shape matters: skip the per-sample shapes inside rotations
+                used = w[:, k] > 0.0
+                S = sh.shapes(tl.segment_index(tt), np.where(used, tl.theta(tt), 0.0))
                 wk = w[:, k][:, None, None]
                 out[:, PSI, sl.start - nn:sl.stop - nn] = wk * np.matmul(G, S)
                 out[:, DV, sl.start - nn:sl.stop - nn] = wk * np.matmul(A, S)
