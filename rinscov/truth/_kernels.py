@@ -1305,7 +1305,6 @@ def draw_white(g, m, nbuf):
         nbuf[m, c] = g.standard_normal()
 
 
-@njit(**_JIT_ALLOC)
 def run(i0, n, fs, mode, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
         ep, ept, sst, gens, need, sstart, sw, sper, selst, nav, truth, gl, nsub, order, oevery, out, orow,
         dmp, dst, lgen, lgp, lgs, mmu, hp, tp, fpar, fst, fgens):
@@ -1340,25 +1339,32 @@ def run(i0, n, fs, mode, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
     ``hp``, ``tp``: the g-sensitive, second-order and temperature errors
     (:func:`higher_order`), added in the sensor frame before :func:`inject`;
     ``fpar``, ``fst``, ``fgens``: the flicker biases (:func:`flicker_advance`).
+
+    One compiled loop per mode (:func:`run_single`, :func:`run_fused`): in
+    one function the fused mode's code made the single mode's loop run about
+    twice as slow (a strapdown at rest: 2.1 times, ``scripts/bench_truth.py``).
     """
-    n_imu = mfl.shape[0]
-    nbuf = np.zeros((n_imu, 18))
+    if mode == 0:
+        run_single(i0, n, fs, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms, ep, ept, sst, gens, need,
+                   nav, truth, gl, nsub, order, oevery, out, orow, dmp, dst, lgen, lgp, lgs, hp, tp, fpar, fst,
+                   fgens)
+    else:
+        run_fused(i0, n, fs, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms, ep, ept, sst, gens, need,
+                  sstart, sw, sper, selst, nav, truth, gl, nsub, order, oevery, out, orow, dmp, dst, lgen, lgp,
+                  lgs, mmu, hp, tp, fpar, fst, fgens)
+
+
+@njit(**_JIT_ALLOC)
+def _term_flags(need, hp, fpar, mmu):
+    """Per IMU: has bias states, g / K2 / temperature terms, flicker terms,
+    a mounting or turntable error (four bool arrays)."""
+    n_imu = need.shape[0]
     bias_states = np.zeros(n_imu, dtype=np.bool_)
-    for m in range(n_imu):
-        bias_states[m] = need[m, 1] != 0 or need[m, 2] != 0
-    res = np.zeros((4, 3))
-    meas = np.zeros((2, 3))
-    contrib = np.zeros((n_imu, 2, 3))
-    scratch = np.zeros((4, 3, 3))
-    Cmu = np.zeros((3, 3))
-    dt_nom = 1.0 / fs
-    moving = vf[VF_VEH + 7] != 0.0 or vf[VF_VEH + 8] != 0.0
-    h0, vU = vf[VF_VEH + 6], vf[VF_VEH + 9]
-    P = sstart.shape[0]
-    has_mu = np.zeros(n_imu, dtype=np.bool_)
     has_hp = np.zeros(n_imu, dtype=np.bool_)
     has_fl = np.zeros(n_imu, dtype=np.bool_)
+    has_mu = np.zeros(n_imu, dtype=np.bool_)
     for m in range(n_imu):
+        bias_states[m] = need[m, 1] != 0 or need[m, 2] != 0
         for s_ in range(2):
             for c in range(fpar.shape[2]):
                 if fpar[m, s_, c, 1] != 0.0 or fpar[m, s_, c, 2] != 0.0 or fpar[m, s_, c, 3] != 0.0:
@@ -1369,15 +1375,28 @@ def run(i0, n, fs, mode, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
         for k in range(mmu.shape[1]):
             if mmu[m, k, 0] != 0.0 or mmu[m, k, 1] != 0.0 or mmu[m, k, 2] != 0.0:
                 has_mu[m] = True
+    return bias_states, has_hp, has_fl, has_mu
+
+
+@njit(**_JIT_ALLOC)
+def run_single(i0, n, fs, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms, ep, ept, sst, gens, need,
+               nav, truth, gl, nsub, order, oevery, out, orow, dmp, dst, lgen, lgp, lgs, hp, tp, fpar, fst,
+               fgens):
+    """:func:`run` of ``mode`` 0: one IMU, navigated in its p frame."""
+    n_imu = mfl.shape[0]
+    nbuf = np.zeros((n_imu, 18))
+    res = np.zeros((4, 3))
+    meas = np.zeros((2, 3))
+    contrib = np.zeros((n_imu, 2, 3))
+    scratch = np.zeros((4, 3, 3))
+    bias_states, has_hp, has_fl, _ = _term_flags(need, hp, fpar, np.zeros((1, 1, 3)))
+    dt_nom = 1.0 / fs
+    moving = vf[VF_VEH + 7] != 0.0 or vf[VF_VEH + 8] != 0.0
+    h0, vU = vf[VF_VEH + 6], vf[VF_VEH + 9]
     nph = int(dmp[5])
     has_log = lgp.shape[0] == LG_SIZE
-    # lever arms: mode 0 compensates in p inside generate (ms[0, MS_LC:]), mode 1 here in b
-    comp_p = mode == 0 and ms[0, MS_LH + 3] == 1.0
-    comp_b = False
-    if mode == 1:
-        for m in range(n_imu):
-            if ms[m, MS_LH] != 0.0 or ms[m, MS_LH + 1] != 0.0 or ms[m, MS_LH + 2] != 0.0:
-                comp_b = True
+    # lever arms: compensated in p inside generate (ms[0, MS_LC:])
+    comp_p = ms[0, MS_LH + 3] == 1.0
     for ii in range(n):
         i = i0 + ii
         a = i / fs
@@ -1393,101 +1412,166 @@ def run(i0, n, fs, mode, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms,
         if has_log:
             log_advance(lgen, lgp, lgs, dt_nom)
             if hmode == 2.0:
-                vrE, vrN = log_reference(a, mode, kind, vf, nav, lgp, lgs, mst, ms, mint, pc, geo, scratch)
+                vrE, vrN = log_reference(a, 0, kind, vf, nav, lgp, lgs, mst, ms, mint, pc, geo, scratch)
         hd = (hmode, dmp[0], dmp[1], dmp[2], dmp[3], vrE, vrN, kap)
         _begin_sample(vf, truth, a, dt, moving)
-        tx = ty = tz = fx = fy = fz = 0.0
-        if mode == 0:
-            if bias_states[0]:
-                draw_bias_normals(gens[0], 0, need, nbuf)
-                advance_sensor_states(0, dt_nom, ep, ept, sst, need, nbuf, contrib[0])
-            if has_fl[0]:
-                flicker_advance(0, dt_nom, fpar, fst, fgens[0], contrib[0], not bias_states[0])
-            if need[0, 0] != 0:
-                draw_white(gens[0], 0, nbuf)
-            jump = generate(0, a, b, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms, gl, nsub, res)
-            if jump == 1:
-                # the p-frame rate jumps at the sample start by a known amount
-                remap_history(nav, ms[0, MS_J], ms[0, MS_J + 1], ms[0, MS_J + 2],
-                              ms[0, MS_J + 3], ms[0, MS_J + 4], ms[0, MS_J + 5], dt)
-            elif jump == 2:
-                # ... or inside the sample: no multi-sample terms across it
-                nav[23] = 0.0
-            if has_hp[0]:
-                higher_order(0, a, b, res, hp, tp)
-            inject(0, dt, res, ep, ept, sst, need, nbuf, contrib[0], meas)
-            tx, ty, tz = meas[0, 0], meas[0, 1], meas[0, 2]
-            fx, fy, fz = meas[1, 0], meas[1, 1], meas[1, 2]
-            if comp_p:
-                # lever-arm compensation with the true body rate: the error gyro errors
-                # would leave, 2 |omega| |d omega| |l| ~ 5e-8 m/s^2, is far below the
-                # accelerometer biases (the linear model neglects it as well)
-                fx -= ms[0, MS_LC]
-                fy -= ms[0, MS_LC + 1]
-                fz -= ms[0, MS_LC + 2]
-        else:
-            tm = a + 0.5 * dt
-            tc = tm - math.floor(tm / sper) * sper
-            p = selst[0]
-            if tc < sstart[p]:
-                p = 0
-            while p + 1 < P and sstart[p + 1] <= tc:
-                p += 1
-            selst[0] = p
-            lbx = lby = lbz = 0.0
-            for m in range(n_imu):
-                # the stochastic states of every IMU evolve, used or not
-                w = sw[p, m]
-                if bias_states[m]:
-                    draw_bias_normals(gens[m], m, need, nbuf)
-                    advance_sensor_states(m, dt_nom, ep, ept, sst, need, nbuf, contrib[m])
-                if has_fl[m]:
-                    flicker_advance(m, dt_nom, fpar, fst, fgens[m], contrib[m], not bias_states[m])
-                if w > 0.0:
-                    if need[m, 0] != 0:
-                        draw_white(gens[m], m, nbuf)
-                    generate(m, a, b, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms, gl, nsub, res)
-                    th, _ = theta(m, tm, mst, ms, pc)
-                    if has_mu[m]:
-                        mount_cbp(m, th, mst, ms, mint, geo, Cmu)
-                        mu = mmu[m, mst[m, 1]]
-                        ux = Cmu[0, 0] * mu[0] + Cmu[1, 0] * mu[1] + Cmu[2, 0] * mu[2]
-                        uy = Cmu[0, 1] * mu[0] + Cmu[1, 1] * mu[1] + Cmu[2, 1] * mu[2]
-                        uz = Cmu[0, 2] * mu[0] + Cmu[1, 2] * mu[1] + Cmu[2, 2] * mu[2]
-                        for r in range(2):
-                            cx, cy, cz = _cross(ux, uy, uz, res[r, 0], res[r, 1], res[r, 2])
-                            res[r, 0] -= cx
-                            res[r, 1] -= cy
-                            res[r, 2] -= cz
-                    if has_hp[m]:
-                        higher_order(m, a, b, res, hp, tp)
-                    inject(m, dt, res, ep, ept, sst, need, nbuf, contrib[m], meas)
-                    ax, ay, az = still_cbp_apply(m, th, meas[0, 0], meas[0, 1], meas[0, 2], mst, ms, mint, geo)
-                    bx, by, bz = still_cbp_apply(m, th, meas[1, 0], meas[1, 1], meas[1, 2], mst, ms, mint, geo)
-                    tx += w * ax
-                    ty += w * ay
-                    tz += w * az
-                    fx += w * bx
-                    fy += w * by
-                    fz += w * bz
-                    if comp_b:
-                        lbx += w * ms[m, MS_LH]
-                        lby += w * ms[m, MS_LH + 1]
-                        lbz += w * ms[m, MS_LH + 2]
-            if comp_b:
-                # the fused increments are in b: subtract int L(t) (sum w_m l_hat_m) dt,
-                # L = [alpha x] + [omega x]^2 with the true body rate (see mode 0)
-                gx, gy, gz = lever_increment(a, b, kind, vf, nsub, lbx, lby, lbz)
-                fx -= gx
-                fy -= gy
-                fz -= gz
+        if bias_states[0]:
+            draw_bias_normals(gens[0], 0, need, nbuf)
+            advance_sensor_states(0, dt_nom, ep, ept, sst, need, nbuf, contrib[0])
+        if has_fl[0]:
+            flicker_advance(0, dt_nom, fpar, fst, fgens[0], contrib[0], not bias_states[0])
+        if need[0, 0] != 0:
+            draw_white(gens[0], 0, nbuf)
+        jump = generate(0, a, b, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms, gl, nsub, res)
+        if jump == 1:
+            # the p-frame rate jumps at the sample start by a known amount
+            remap_history(nav, ms[0, MS_J], ms[0, MS_J + 1], ms[0, MS_J + 2],
+                          ms[0, MS_J + 3], ms[0, MS_J + 4], ms[0, MS_J + 5], dt)
+        elif jump == 2:
+            # ... or inside the sample: no multi-sample terms across it
+            nav[23] = 0.0
+        if has_hp[0]:
+            higher_order(0, a, b, res, hp, tp)
+        inject(0, dt, res, ep, ept, sst, need, nbuf, contrib[0], meas)
+        tx, ty, tz = meas[0, 0], meas[0, 1], meas[0, 2]
+        fx, fy, fz = meas[1, 0], meas[1, 1], meas[1, 2]
+        if comp_p:
+            # lever-arm compensation with the true body rate: the error gyro errors
+            # would leave, 2 |omega| |d omega| |l| ~ 5e-8 m/s^2, is far below the
+            # accelerometer biases (the linear model neglects it as well)
+            fx -= ms[0, MS_LC]
+            fy -= ms[0, MS_LC + 1]
+            fz -= ms[0, MS_LC + 2]
         nav_step(nav, tx, ty, tz, fx, fy, fz, dt, vch, h0, vU, order, hd)
         if (i + 1) % oevery == 0:
             r = orow[0]
             if r >= out.shape[0]:
                 raise ValueError("output rows exhausted: run longer than configured")
             orow[0] = r + 1
-            record(out, r, b, mode, kind, vf, nav, truth, mst, ms, mint, pc, geo, scratch)
+            record(out, r, b, 0, kind, vf, nav, truth, mst, ms, mint, pc, geo, scratch)
+
+
+@njit(**_JIT_ALLOC)
+def run_fused(i0, n, fs, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms, ep, ept, sst, gens, need,
+              sstart, sw, sper, selst, nav, truth, gl, nsub, order, oevery, out, orow, dmp, dst, lgen, lgp,
+              lgs, mmu, hp, tp, fpar, fst, fgens):
+    """:func:`run` of ``mode`` 1: the fused stopped-IMU data, navigated in b."""
+    n_imu = mfl.shape[0]
+    nbuf = np.zeros((n_imu, 18))
+    res = np.zeros((4, 3))
+    meas = np.zeros((2, 3))
+    contrib = np.zeros((n_imu, 2, 3))
+    scratch = np.zeros((4, 3, 3))
+    Cmu = np.zeros((3, 3))
+    # the flags computed here: taken from _term_flags, this loop ran a quarter slower (measured)
+    bias_states = np.zeros(n_imu, dtype=np.bool_)
+    has_hp = np.zeros(n_imu, dtype=np.bool_)
+    has_fl = np.zeros(n_imu, dtype=np.bool_)
+    has_mu = np.zeros(n_imu, dtype=np.bool_)
+    for m in range(n_imu):
+        bias_states[m] = need[m, 1] != 0 or need[m, 2] != 0
+        for s_ in range(2):
+            for c in range(fpar.shape[2]):
+                if fpar[m, s_, c, 1] != 0.0 or fpar[m, s_, c, 2] != 0.0 or fpar[m, s_, c, 3] != 0.0:
+                    has_fl[m] = True
+        for c in range(18):
+            if hp[m, c] != 0.0:
+                has_hp[m] = True
+        for k in range(mmu.shape[1]):
+            if mmu[m, k, 0] != 0.0 or mmu[m, k, 1] != 0.0 or mmu[m, k, 2] != 0.0:
+                has_mu[m] = True
+    dt_nom = 1.0 / fs
+    moving = vf[VF_VEH + 7] != 0.0 or vf[VF_VEH + 8] != 0.0
+    h0, vU = vf[VF_VEH + 6], vf[VF_VEH + 9]
+    P = sstart.shape[0]
+    nph = int(dmp[5])
+    has_log = lgp.shape[0] == LG_SIZE
+    # lever arms: compensated here in b
+    comp_b = False
+    for m in range(n_imu):
+        if ms[m, MS_LH] != 0.0 or ms[m, MS_LH + 1] != 0.0 or ms[m, MS_LH + 2] != 0.0:
+            comp_b = True
+    for ii in range(n):
+        i = i0 + ii
+        a = i / fs
+        b = (i + 1) / fs
+        dt = b - a
+        ph = dst[0]
+        while ph + 1 < nph and dmp[6 + ph + 1] <= a:
+            ph += 1
+        dst[0] = ph
+        hmode = dmp[6 + nph + ph]
+        kap = dmp[4] * dmp[6 + 2 * nph + ph]
+        vrE = vrN = 0.0
+        if has_log:
+            log_advance(lgen, lgp, lgs, dt_nom)
+            if hmode == 2.0:
+                vrE, vrN = log_reference(a, 1, kind, vf, nav, lgp, lgs, mst, ms, mint, pc, geo, scratch)
+        hd = (hmode, dmp[0], dmp[1], dmp[2], dmp[3], vrE, vrN, kap)
+        _begin_sample(vf, truth, a, dt, moving)
+        tx = ty = tz = fx = fy = fz = 0.0
+        tm = a + 0.5 * dt
+        tc = tm - math.floor(tm / sper) * sper
+        p = selst[0]
+        if tc < sstart[p]:
+            p = 0
+        while p + 1 < P and sstart[p + 1] <= tc:
+            p += 1
+        selst[0] = p
+        lbx = lby = lbz = 0.0
+        for m in range(n_imu):
+            # the stochastic states of every IMU evolve, used or not
+            w = sw[p, m]
+            if bias_states[m]:
+                draw_bias_normals(gens[m], m, need, nbuf)
+                advance_sensor_states(m, dt_nom, ep, ept, sst, need, nbuf, contrib[m])
+            if has_fl[m]:
+                flicker_advance(m, dt_nom, fpar, fst, fgens[m], contrib[m], not bias_states[m])
+            if w > 0.0:
+                if need[m, 0] != 0:
+                    draw_white(gens[m], m, nbuf)
+                generate(m, a, b, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms, gl, nsub, res)
+                th, _ = theta(m, tm, mst, ms, pc)
+                if has_mu[m]:
+                    mount_cbp(m, th, mst, ms, mint, geo, Cmu)
+                    mu = mmu[m, mst[m, 1]]
+                    ux = Cmu[0, 0] * mu[0] + Cmu[1, 0] * mu[1] + Cmu[2, 0] * mu[2]
+                    uy = Cmu[0, 1] * mu[0] + Cmu[1, 1] * mu[1] + Cmu[2, 1] * mu[2]
+                    uz = Cmu[0, 2] * mu[0] + Cmu[1, 2] * mu[1] + Cmu[2, 2] * mu[2]
+                    for r in range(2):
+                        cx, cy, cz = _cross(ux, uy, uz, res[r, 0], res[r, 1], res[r, 2])
+                        res[r, 0] -= cx
+                        res[r, 1] -= cy
+                        res[r, 2] -= cz
+                if has_hp[m]:
+                    higher_order(m, a, b, res, hp, tp)
+                inject(m, dt, res, ep, ept, sst, need, nbuf, contrib[m], meas)
+                ax, ay, az = still_cbp_apply(m, th, meas[0, 0], meas[0, 1], meas[0, 2], mst, ms, mint, geo)
+                bx, by, bz = still_cbp_apply(m, th, meas[1, 0], meas[1, 1], meas[1, 2], mst, ms, mint, geo)
+                tx += w * ax
+                ty += w * ay
+                tz += w * az
+                fx += w * bx
+                fy += w * by
+                fz += w * bz
+                if comp_b:
+                    lbx += w * ms[m, MS_LH]
+                    lby += w * ms[m, MS_LH + 1]
+                    lbz += w * ms[m, MS_LH + 2]
+        if comp_b:
+            # the fused increments are in b: subtract int L(t) (sum w_m l_hat_m) dt,
+            # L = [alpha x] + [omega x]^2 with the true body rate (see mode 0)
+            gx, gy, gz = lever_increment(a, b, kind, vf, nsub, lbx, lby, lbz)
+            fx -= gx
+            fy -= gy
+            fz -= gz
+        nav_step(nav, tx, ty, tz, fx, fy, fz, dt, vch, h0, vU, order, hd)
+        if (i + 1) % oevery == 0:
+            r = orow[0]
+            if r >= out.shape[0]:
+                raise ValueError("output rows exhausted: run longer than configured")
+            orow[0] = r + 1
+            record(out, r, b, 1, kind, vf, nav, truth, mst, ms, mint, pc, geo, scratch)
 
 
 @njit(**_JIT_ALLOC)
