@@ -20,7 +20,8 @@ DEFAULT_RATE_HZ = 100.0
 
 
 def config_from_scenario(sc: Scenario, sample_rate: float | None = None, noise: bool = True, seed: int = 0,
-                         duration: float | None = None, output_interval: float | None = None) -> TruthConfig:
+                         duration: float | None = None, output_interval: float | None = None,
+                         algorithm: str = "two-sample") -> TruthConfig:
     """The :class:`TruthConfig` of a scenario.
 
     Parameters
@@ -31,6 +32,8 @@ def config_from_scenario(sc: Scenario, sample_rate: float | None = None, noise: 
     seed : int, root seed
     duration : float, s, or None (the scenario's)
     output_interval : float, s, or None (the scenario's output step, 60 s)
+    algorithm : {"two-sample", "three-sample"}, the navigator's coning and
+        sculling algorithm (:class:`rinscov.truth.config.TruthConfig`)
     """
     rate = float(DEFAULT_RATE_HZ if sample_rate is None else sample_rate)
     dur = float(sc.duration if duration is None else duration)
@@ -43,20 +46,22 @@ def config_from_scenario(sc: Scenario, sample_rate: float | None = None, noise: 
     dur = math.floor(dur / out + 1e-9) * out
     if dur < sc.duration:
         sc = replace(sc, navigation=sc.navigation.until(dur))     # the phases after the end are not reached
-    return TruthConfig.from_scenario(sc, duration=dur, sample_rate=rate, output_interval=out, seed=seed,
-                                     noise=noise)
+    cfg = TruthConfig.from_scenario(sc, duration=dur, sample_rate=rate, output_interval=out, seed=seed, noise=noise)
+    return cfg if algorithm == cfg.algorithm else cfg.replace(algorithm=algorithm)
 
 
 def truth_of_scenario(sc: Scenario, sample_rate: float = 10.0, noise: bool = False, seed: int = 0,
                       duration: float | None = None, output_interval: float | None = None,
-                      progress: Callable[[int, int], object] | None = None) -> dict[str, Any]:
+                      progress: Callable[[int, int], object] | None = None,
+                      algorithm: str = "two-sample") -> dict[str, Any]:
     """One truth run of a scenario as plain arrays.
 
     Parameters
     ----------
-    sc, sample_rate, noise, seed, duration, output_interval : as in :func:`config_from_scenario`.
-        ``sc`` Scenario; ``sample_rate`` Hz; ``noise`` bool; ``seed`` int;
-        ``duration`` and ``output_interval`` s or None.
+    sc, sample_rate, noise, seed, duration, output_interval, algorithm : as in
+        :func:`config_from_scenario`.  ``sc`` Scenario; ``sample_rate`` Hz;
+        ``noise`` bool; ``seed`` int; ``duration`` and ``output_interval`` s
+        or None; ``algorithm`` str.
     progress : callable or None
         Passed to :func:`rinscov.truth.simulate.simulate`.
 
@@ -68,6 +73,6 @@ def truth_of_scenario(sc: Scenario, sample_rate: float = 10.0, noise: bool = Fal
     """
     from .truth.simulate import simulate
     cfg = config_from_scenario(sc, sample_rate=sample_rate, noise=noise, seed=seed, duration=duration,
-                               output_interval=output_interval)
+                               output_interval=output_interval, algorithm=algorithm)
     r = simulate(cfg, progress=progress)
     return {"t": r.time, "y": r.states, "meta": r.metadata}

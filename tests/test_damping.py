@@ -372,6 +372,25 @@ def test_builtin_marine_scenarios_match_truth(name):
     assert np.max(np.abs(lin.y[:, :2])) > 20.0
 
 
+def test_the_reports_ship_truth_rate_holds_against_100_hz():
+    """The paper report's ship truth runs (rinscov.report.ship: 25 Hz,
+    three-sample) against 100 Hz two-sample, 6 h of the EM-log damped ship
+    in its seaway: within 1 cm and 1e-3 arcsec (3 mm and 1.4e-4 arcsec
+    measured; 1.1 cm over 72 h).  The check can fail: at 10 Hz two-sample
+    the same run is off by more than ten times as much."""
+    from rinscov.report import ship
+    sc = replace(load(model("scenarios", "ship_joint_em_log.toml")), aiding=None)
+
+    def run(rate, algorithm):
+        return simulate(config_from_scenario(sc, sample_rate=rate, noise=False, duration=6 * 3600.0,
+                                             algorithm=algorithm)).states
+    ref = run(100.0, "two-sample")
+    d = np.abs(run(ship.TRUTH_RATE_HZ, ship.TRUTH_ALGORITHM) - ref)
+    assert np.max(d[:, :3]) < 0.01 and np.max(d[:, 6:9]) < 1e-3 * ARCSEC
+    coarse = np.abs(run(10.0, "two-sample") - ref)
+    assert np.max(coarse[:, :3]) > 10 * 0.01
+
+
 def test_a_shorter_run_drops_the_phases_it_never_reaches():
     """ship_joint_switching is EM-log damped up to 24 h like ship_joint_em_log
     (the other designs unused until then): run for 1 h, both models give

@@ -88,9 +88,10 @@ def test_ship_section(report):
 
 def test_committed_report_holds_the_72h_ship_comparison():
     """reports/paper as committed (make report): the ships against the 72 h
-    truth at 100 Hz, every row within the rule."""
+    truth at 25 Hz (three-sample), every row within the rule."""
     agr = json.load(open(os.path.join(ROOT, "reports", "paper", "tables", "ship_agreement.json")))
-    assert "72 h" in agr["title"] and "100 Hz" in agr["title"] and len(agr["rows"]) == 30
+    assert "72 h" in agr["title"] and f"{ship.TRUTH_RATE_HZ:g} Hz, {ship.TRUTH_ALGORITHM}" in agr["title"]
+    assert len(agr["rows"]) == 30
     for r in agr["rows"]:
         assert r[5] <= r[6] and r[7] == "ok", r
     assert {r[0] for r in agr["rows"]} == set(ship.TRUTH_SCENARIOS)

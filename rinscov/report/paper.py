@@ -943,7 +943,7 @@ def _ship_tables(S: Mapping[str, Any]) -> dict[str, Table]:
         hours = max(float(v["t"][-1]) for v in S["truth"].values()) / HOUR
         T["ship_agreement"] = Table(
             "ship_agreement", f"Linear model against the nonlinear truth at sea (deterministic errors, {hours:g} h, "
-            f"truth at {S['truth_rate_hz']:g} Hz)",
+            f"truth at {S['truth_rate_hz']:g} Hz, {S.get('truth_algorithm', 'two-sample')} algorithm)",
             ["scenario", "quantity", f"linear at {hours:g} h", f"truth at {hours:g} h", "max |truth|",
              "max |truth - linear|", "tolerance", "result"],
             ship.agreement_rows(S["truth"], S["linear_at_truth"], lambda k: k, AGREEMENT_RTOL, AGREEMENT_ATOL),

@@ -12,7 +12,8 @@ Two questions, answered from the built-in marine scenario files:
   noises, the log's noise and sea current included).
 * Does the linear model hold at sea?  Every built-in marine scenario
   (:data:`TRUTH_SCENARIOS`) against a nonlinear truth run over
-  :data:`TRUTH_HOURS` at :data:`TRUTH_RATE_HZ` (deterministic errors, noise off), by the rule of
+  :data:`TRUTH_HOURS` at :data:`TRUTH_RATE_HZ` with the :data:`TRUTH_ALGORITHM` algorithm
+  (deterministic errors, noise off), by the rule of
   the paper scenarios (1 % of the largest error, or 10 m / 0.05 arcsec);
   ``ship_joint_switching.toml`` switches damping modes three times, so the
   switching transients are compared too.
@@ -21,7 +22,7 @@ Two questions, answered from the built-in marine scenario files:
   out: its ship and navigation are those of ``ship_joint_undamped.toml``,
   its fixes act only in the Kalman analysis.
 
-The truth runs (about 45 s of CPU each) run on the local worker processes
+The truth runs (about 13 s of CPU each) run on the local worker processes
 of :mod:`rinscov.parallel` when they pay; the results are plain data for
 the report's cache.
 """
@@ -40,7 +41,13 @@ if TYPE_CHECKING:
     from ..scenario import Scenario
 
 HOUR = 3600.0
-TRUTH_RATE_HZ = 100.0        # the ships' sea-state motion (periods down to 8 s) needs it
+TRUTH_RATE_HZ = 25.0
+TRUTH_ALGORITHM = "three-sample"
+"""The ships' truth runs: 25 Hz with the three-sample algorithm.  Over 72 h
+of ``ship_joint_em_log.toml`` (and of ``ship_joint_lever_arms.toml``) it
+differs from 100 Hz with the two-sample algorithm by 1.1 cm and 2e-4 arcsec,
+against 5 m at 10 Hz two-sample; it costs a quarter of it
+(``tests/test_report_ship.py`` checks 6 h)."""
 TRUTH_HOURS = 72.0
 TRUTH_OUTPUT_S = 60.0        # every output minute compared, as for the paper scenarios
 GRID_S = 600.0               # linear curves: one point per rotation cycle (10 min)
@@ -106,14 +113,14 @@ def _comparison() -> dict[str, Any]:
     return {"curves": curves, "rows": rows, "external_gains": [float(k1), float(k2), float(em.omega_s)]}
 
 
-def _truth_task(task: tuple[str, float, float]) -> dict[str, Any]:
+def _truth_task(task: tuple[str, float, float, str]) -> dict[str, Any]:
     """One deterministic truth run of a built-in marine scenario (a worker's
-    task: (name, sample rate Hz, hours) in, plain arrays out)."""
+    task: (name, sample rate Hz, hours, algorithm) in, plain arrays out)."""
     from ..simulation import truth_of_scenario
-    name, rate, hours = task
+    name, rate, hours, algorithm = task
     sc = replace(cast("Scenario", load(_path(name))), aiding=None)
     r = truth_of_scenario(sc, sample_rate=rate, noise=False, seed=0, duration=min(sc.duration, hours * HOUR),
-                          output_interval=TRUTH_OUTPUT_S)
+                          output_interval=TRUTH_OUTPUT_S, algorithm=algorithm)
     return {"t": r["t"], "y": r["y"]}
 
 
@@ -121,11 +128,12 @@ def _warm() -> None:
     """Load the truth kernels (a worker's start-up, and this process's)."""
     from ..simulation import truth_of_scenario
     sc = replace(cast("Scenario", load(_path(TRUTH_SCENARIOS[0]))), aiding=None, duration=10.0)
-    truth_of_scenario(sc, sample_rate=TRUTH_RATE_HZ, noise=False, seed=0, output_interval=10.0)
+    truth_of_scenario(sc, sample_rate=TRUTH_RATE_HZ, noise=False, seed=0, output_interval=10.0,
+                      algorithm=TRUTH_ALGORITHM)
 
 
 _POOL = parallel.ProcessPool(_warm)
-TRUTH_SAMPLES_PER_SECOND = 1.2e6
+TRUTH_SAMPLES_PER_SECOND = 1.0e6
 """Truth throughput of one core on the ships, IMU samples per second (two
 IMUs, sea-state motion: about 45 s of CPU for 72 h at 100 Hz,
 ``scripts/bench_marine.py``)."""
@@ -146,7 +154,7 @@ class TruthRuns:
 
     def __init__(self, names: Sequence[str], workers: int | None = None) -> None:
         self.names = list(names)
-        self.tasks = [(n, TRUTH_RATE_HZ, TRUTH_HOURS) for n in self.names]
+        self.tasks = [(n, TRUTH_RATE_HZ, TRUTH_HOURS, TRUTH_ALGORITHM) for n in self.names]
         run_s = TRUTH_HOURS * HOUR * TRUTH_RATE_HZ * 2 / TRUTH_SAMPLES_PER_SECOND
         k = parallel.choose_workers(len(self.tasks), run_s, workers, ready=_POOL.ready)
         self.futures: list[Any] | None = None
@@ -204,6 +212,7 @@ def compute(runs: TruthRuns | None = None) -> dict[str, Any]:
         truth = runs.result()
         res["truth"] = truth
         res["truth_rate_hz"] = runs.tasks[0][1]
+        res["truth_algorithm"] = runs.tasks[0][3]
         lin = {}
         for name, T in truth.items():
             sc = replace(cast("Scenario", load(_path(name))), aiding=None)
@@ -304,7 +313,8 @@ def figures(res: Mapping[str, Any]) -> dict[str, tuple["Any", str]]:
         fig.tight_layout(rect=(0, 0.07, 1, 1))
         hours = max(float(T["t"][-1]) for T in truth.values()) / HOUR
         rate = res["truth_rate_hz"]
+        alg = res.get("truth_algorithm", "two-sample")
         out["ship_linear_vs_truth"] = (fig, f"Every built-in marine scenario over {hours:g} h: horizontal position "
-                                       f"error of the linear model (line) and of the nonlinear truth at {rate:g} Hz "
-                                       "(circles every 3 h), and below the difference truth - linear in metres.")
+                                       f"error of the linear model (line) and of the nonlinear truth at {rate:g} Hz, "
+                                       f"{alg} algorithm (circles every 3 h), and below the difference truth - linear in metres.")
     return out
