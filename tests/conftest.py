@@ -57,6 +57,8 @@ def short_paper_results():
         mp.setattr(montecarlo, "monte_carlo", functools.partial(montecarlo.monte_carlo, workers=1))
         mp.setattr(budget, "reproduction_table", functools.partial(budget.reproduction_table, latitudes_deg=(30.0,)))
         mp.setattr(simulation, "truth_of_scenario", short_truth)
+        mp.setattr(paper, "TRUTH_HOURS", 6.0)          # the paper scenarios' truth runs: 6 h at 2 Hz
+        mp.setattr(paper, "TRUTH_RATE_HZ", 2.0)
         mp.setattr(ship, "TRUTH_HOURS", 1.0)         # the ships' truth runs: 1 h at 2 Hz, here
         mp.setattr(ship, "TRUTH_RATE_HZ", 2.0)
         mp.setattr(aided, "RUNS", 3)               # the real filter: 3 runs per interval, rate check at 10 Hz

@@ -56,6 +56,7 @@ if TYPE_CHECKING:
     from ..schemes import JointSchedule, Scheme
     from .figures import Curve
     from .ship import TruthRuns as ShipRuns
+    from .ship import TruthTask
 
 PACKAGE = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 MODELS = str(builtin.models_dir())
@@ -455,7 +456,7 @@ def compute(progress: Callable[[str], object] | None = None) -> dict[str, Any]:
     else; they are collected at the end."""
     stage = progress or (lambda name: None)
     from . import ship
-    runs = ship.TruthRuns(ship.TRUTH_SCENARIOS) if _truth_available() else None
+    runs = ship.TruthRuns({**_truth_tasks(), **ship.truth_tasks()}) if _truth_available() else None
     try:
         return _compute(stage, runs)
     except BaseException:
@@ -493,7 +494,7 @@ def _compute(stage: Callable[[str], object], runs: "ShipRuns | None") -> dict[st
     res["sensitivity"] = _sensitivity(scenarios)
     timing["reproduction"] = time.perf_counter() - t0
     stage("reproduction table")
-    res["truth"] = _truth_runs(scenarios)
+    res["truth"] = runs.result(list(_truth_tasks())) if runs is not None else None
     res["linear_at_truth"] = _linear_at_truth(scenarios, res["truth"])
     res["monte_carlo"] = _monte_carlo(scenarios)
     timing["monte_carlo"] = time.perf_counter() - t0
@@ -522,20 +523,22 @@ def _aided() -> dict[str, Any] | None:
     return aided.compute()
 
 
-def _truth_runs(scenarios: Mapping[str, "Scenario"]) -> dict[str, dict[str, Any]] | None:
-    """Nonlinear truth runs of the key scenarios, deterministic errors only
-    (noise off), so that they compare with the deterministic linear curves."""
-    try:
-        from ..simulation import truth_of_scenario
-    except ImportError:
-        return None
-    out = {}
-    for key in ("4pos_imu1", "6pos_imu1", "joint_paper"):
-        out[key] = truth_of_scenario(scenarios[key], sample_rate=TRUTH_RATE_HZ, noise=False, seed=0)
-        out[key + "/30min"] = truth_of_scenario(scenarios[key], sample_rate=TRUTH_RATE_HZ, noise=False, seed=0,
-                                                duration=1800.0, output_interval=1.0)
-    for key in ("4pos_2.2", "6pos_2.2"):       # paper Figs. 3-4
-        out[key] = truth_of_scenario(scenarios[key], sample_rate=TRUTH_RATE_HZ, noise=False, seed=0)
+TRUTH_HOURS = 72.0      # the paper scenarios' truth runs (their whole duration)
+TRUTH_KEYS = ("4pos_imu1", "6pos_imu1", "joint_paper")
+"""Scenarios with a 72 h and a 30 min (1 s outputs) truth run; the paper's
+Figs. 3-4 scenarios ``4pos_2.2`` and ``6pos_2.2`` get the 72 h one."""
+
+
+def _truth_tasks() -> dict[str, "TruthTask"]:
+    """The nonlinear truth runs of the key scenarios, deterministic errors
+    only (noise off), so that they compare with the deterministic linear
+    curves: {key or key/30min: task}, the long ones first (they start
+    first, on the report's worker processes: :class:`rinscov.report.ship.TruthRuns`)."""
+    out: dict[str, TruthTask] = {}
+    for key in TRUTH_KEYS + ("4pos_2.2", "6pos_2.2"):
+        out[key] = (_scenario_path(key), TRUTH_RATE_HZ, TRUTH_HOURS, "two-sample", 60.0)
+    for key in TRUTH_KEYS:
+        out[key + "/30min"] = (_scenario_path(key), TRUTH_RATE_HZ, 0.5, "two-sample", 1.0)
     return out
 
 

@@ -113,14 +113,24 @@ def _comparison() -> dict[str, Any]:
     return {"curves": curves, "rows": rows, "external_gains": [float(k1), float(k2), float(em.omega_s)]}
 
 
-def _truth_task(task: tuple[str, float, float, str]) -> dict[str, Any]:
-    """One deterministic truth run of a built-in marine scenario (a worker's
-    task: (name, sample rate Hz, hours, algorithm) in, plain arrays out)."""
+TruthTask = tuple[str, float, float, str, float]
+"""One deterministic truth run: (scenario file, sample rate Hz, hours (at most
+the scenario's), strapdown algorithm, output interval s)."""
+
+
+def truth_tasks() -> dict[str, TruthTask]:
+    """{name: task} of the ships' runs (:data:`TRUTH_SCENARIOS`)."""
+    return {n: (_path(n), TRUTH_RATE_HZ, TRUTH_HOURS, TRUTH_ALGORITHM, TRUTH_OUTPUT_S) for n in TRUTH_SCENARIOS}
+
+
+def _truth_task(task: TruthTask) -> dict[str, Any]:
+    """One deterministic truth run, the scenario's aiding left out (a
+    worker's task: a :data:`TruthTask` in, plain arrays ``{"t", "y"}`` out)."""
     from ..simulation import truth_of_scenario
-    name, rate, hours, algorithm = task
-    sc = replace(cast("Scenario", load(_path(name))), aiding=None)
+    path, rate, hours, algorithm, output = task
+    sc = replace(cast("Scenario", load(path)), aiding=None)
     r = truth_of_scenario(sc, sample_rate=rate, noise=False, seed=0, duration=min(sc.duration, hours * HOUR),
-                          output_interval=TRUTH_OUTPUT_S, algorithm=algorithm)
+                          output_interval=output, algorithm=algorithm)
     return {"t": r["t"], "y": r["y"]}
 
 
@@ -140,43 +150,44 @@ IMUs, sea-state motion: about 45 s of CPU for 72 h at 100 Hz,
 
 
 class TruthRuns:
-    """The truth runs of ``names``, started at once on worker processes when
-    they pay (:func:`rinscov.parallel.choose_workers`), so that they overlap
-    with whatever this process computes meanwhile; :meth:`result` waits for
-    them (or, serially, runs them then), :meth:`cancel` ends the workers.
+    """Truth runs started at once on worker processes when they pay
+    (:func:`rinscov.parallel.choose_workers`), so that they overlap with
+    whatever this process computes meanwhile; :meth:`result` waits for them
+    (or, serially, runs them then), :meth:`cancel` ends the workers.
 
     Parameters
     ----------
-    names : sequence of built-in scenario names
+    tasks : mapping name -> :data:`TruthTask`, in the order they start
     workers : int or None, upper bound of the worker processes (None: the
         free cores)
     """
 
-    def __init__(self, names: Sequence[str], workers: int | None = None) -> None:
-        self.names = list(names)
-        self.tasks = [(n, TRUTH_RATE_HZ, TRUTH_HOURS, TRUTH_ALGORITHM) for n in self.names]
-        run_s = TRUTH_HOURS * HOUR * TRUTH_RATE_HZ * 2 / TRUTH_SAMPLES_PER_SECOND
-        k = parallel.choose_workers(len(self.tasks), run_s, workers, ready=_POOL.ready)
-        self.futures: list[Any] | None = None
+    def __init__(self, tasks: Mapping[str, TruthTask], workers: int | None = None) -> None:
+        self.tasks = dict(tasks)
+        self.done: dict[str, dict[str, Any]] = {}
+        run_s = sum(h * HOUR * r * 2 / TRUTH_SAMPLES_PER_SECOND for _, r, h, _, _ in self.tasks.values())
+        k = parallel.choose_workers(len(self.tasks), run_s / max(len(self.tasks), 1), workers, ready=_POOL.ready)
+        self.futures: dict[str, Any] | None = None
         if k > 1:
             try:
                 ex = _POOL.get(k)
-                self.futures = [ex.submit(_truth_task, t) for t in self.tasks]
+                self.futures = {n: ex.submit(_truth_task, t) for n, t in self.tasks.items()}
             except BaseException:
                 self.cancel()
                 raise
 
-    def result(self) -> dict[str, dict[str, Any]]:
-        """{name: {"t", "y"}} of every run, in the order of ``names``."""
+    def result(self, names: Sequence[str]) -> dict[str, dict[str, Any]]:
+        """{name: {"t", "y"}} of the runs ``names``, in that order."""
         try:
-            if self.futures is None:
-                return {n: _truth_task(t) for n, t in zip(self.names, self.tasks)}
-            out = {n: f.result() for n, f in zip(self.names, self.futures)}
+            for n in names:
+                if n not in self.done:
+                    self.done[n] = _truth_task(self.tasks[n]) if self.futures is None else self.futures[n].result()
         except BaseException:
             self.cancel()
             raise
-        _POOL.shutdown()     # the report needs them no more: no idle processes left behind
-        return out
+        if self.futures is not None and len(self.done) == len(self.tasks):
+            _POOL.shutdown()     # the report needs them no more: no idle processes left behind
+        return {n: self.done[n] for n in names}
 
     def cancel(self) -> None:
         """End the worker processes now (the runs are abandoned)."""
@@ -191,7 +202,7 @@ def compute(runs: TruthRuns | None = None) -> dict[str, Any]:
     Parameters
     ----------
     runs : TruthRuns or None
-        The truth runs of :data:`TRUTH_SCENARIOS`, started earlier (they
+        Truth runs holding :func:`truth_tasks`, started earlier (they
         overlap with the caller's other work); None: no truth comparison.
 
     Returns
@@ -209,10 +220,10 @@ def compute(runs: TruthRuns | None = None) -> dict[str, Any]:
             runs.cancel()
         raise
     if runs is not None:
-        truth = runs.result()
+        truth = runs.result(TRUTH_SCENARIOS)
         res["truth"] = truth
-        res["truth_rate_hz"] = runs.tasks[0][1]
-        res["truth_algorithm"] = runs.tasks[0][3]
+        first = runs.tasks[TRUTH_SCENARIOS[0]]
+        res["truth_rate_hz"], res["truth_algorithm"] = first[1], first[3]
         lin = {}
         for name, T in truth.items():
             sc = replace(cast("Scenario", load(_path(name))), aiding=None)
@@ -316,5 +327,6 @@ def figures(res: Mapping[str, Any]) -> dict[str, tuple["Any", str]]:
         alg = res.get("truth_algorithm", "two-sample")
         out["ship_linear_vs_truth"] = (fig, f"Every built-in marine scenario over {hours:g} h: horizontal position "
                                        f"error of the linear model (line) and of the nonlinear truth at {rate:g} Hz, "
-                                       f"{alg} algorithm (circles every 3 h), and below the difference truth - linear in metres.")
+                                       f"{alg} algorithm (circles every 3 h), and below the difference truth - "
+                                       "linear in metres.")
     return out
