@@ -166,7 +166,9 @@ class TruthRuns:
         self.tasks = dict(tasks)
         self.done: dict[str, dict[str, Any]] = {}
         run_s = sum(h * HOUR * r * 2 / TRUTH_SAMPLES_PER_SECOND for _, r, h, _, _ in self.tasks.values())
-        k = parallel.choose_workers(len(self.tasks), run_s / max(len(self.tasks), 1), workers, ready=_POOL.ready)
+        # every usable core counts, busy or not: the runs are to overlap with this process's own work
+        k = parallel.choose_workers(len(self.tasks), run_s / max(len(self.tasks), 1), workers,
+                                    n_cpus=parallel.cpus(), ready=_POOL.ready)
         self.futures: dict[str, Any] | None = None
         if k > 1:
             try:
