@@ -226,7 +226,8 @@ def euler(vf, t):
 @njit(**_JIT)
 def cnb_euler(H, P, R, a, o):
     """``C_nb = Rz(-H) Rx(P) Ry(R)`` (rinscov.frames.dcm_from_euler_enu) into
-    the row-major ``a[o:o + 9]``."""
+    the row-major ``a[o:o + 9]``; returns ``(cos P, sin P, cos R, sin R)``
+    for the callers that need them too."""
     cH, sH = math.cos(H), math.sin(H)
     cP, sP = math.cos(P), math.sin(P)
     cR, sR = math.cos(R), math.sin(R)
@@ -236,12 +237,11 @@ def cnb_euler(H, P, R, a, o):
         a[o + 3 * r] = x * cR - z * sR
         a[o + 3 * r + 1] = y
         a[o + 3 * r + 2] = x * sR + z * cR
+    return cP, sP, cR, sR
 
 
 @njit(**_JIT)
-def _omega_nb_b(P, R, dH, dP, dR):
-    cP, sP = math.cos(P), math.sin(P)
-    cR, sR = math.cos(R), math.sin(R)
+def _omega_nb_b(cP, sP, cR, sR, dH, dP, dR):
     return cR * dP + sR * cP * dH, dR - sP * dH, sR * dP - cR * cP * dH
 
 
@@ -268,8 +268,8 @@ def vehicle(t, kind, vf):
     cx, cy, cz = _cross(wenx, 2.0 * wiey + weny, 2.0 * wiez + wenz, vE, vN, vU)
     if kind == 2:
         H, P, R, dH, dP, dR = euler(vf, t)
-        cnb_euler(H, P, R, vf, VF_CB)
-        wbx, wby, wbz = _omega_nb_b(P, R, dH, dP, dR)
+        cP, sP, cR, sR = cnb_euler(H, P, R, vf, VF_CB)
+        wbx, wby, wbz = _omega_nb_b(cP, sP, cR, sR, dH, dP, dR)
         oc = VF_CB
     else:
         wbx, wby, wbz = 0.0, 0.0, 0.0
@@ -311,8 +311,8 @@ def kinematics(t, kind, vf):
     ax = ay = az = 0.0
     if kind == 2:
         H, P, R, dH, dP, dR = euler(vf, t)
-        cnb_euler(H, P, R, vf, VF_CB)
-        wbx, wby, wbz = _omega_nb_b(P, R, dH, dP, dR)
+        cP, sP, cR, sR = cnb_euler(H, P, R, vf, VF_CB)
+        wbx, wby, wbz = _omega_nb_b(cP, sP, cR, sR, dH, dP, dR)
         oc = VF_CB
         a1 = vf[7] * t + vf[10]
         a2 = vf[8] * t + vf[11]
@@ -320,7 +320,6 @@ def kinematics(t, kind, vf):
         ddH = -vf[4] * vf[7] * vf[7] * math.sin(a1)
         ddP = -vf[5] * vf[8] * vf[8] * math.sin(a2)
         ddR = -vf[6] * vf[9] * vf[9] * math.sin(a3)
-        cP, sP, cR, sR = math.cos(P), math.sin(P), math.cos(R), math.sin(R)
         ax = -sR * dR * dP + cR * ddP + cR * dR * cP * dH - sR * sP * dP * dH + sR * cP * ddH
         ay = ddR - cP * dP * dH - sP * ddH
         az = cR * dR * dP + sR * ddP + sR * dR * cP * dH + cR * sP * dP * dH - cR * cP * ddH
