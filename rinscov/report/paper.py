@@ -496,15 +496,19 @@ def _compute(stage: Callable[[str], object], runs: "ShipRuns | None") -> dict[st
     stage("reproduction table")
     res["truth"] = runs.result(list(_truth_tasks())) if runs is not None else None
     res["linear_at_truth"] = _linear_at_truth(scenarios, res["truth"])
-    res["monte_carlo"] = _monte_carlo(scenarios)
-    timing["monte_carlo"] = time.perf_counter() - t0
-    res["beyond"] = _beyond(scenarios)
-    timing["beyond"] = time.perf_counter() - t0
-    timing["truth"] = time.perf_counter() - t0
-    res["ship"] = ship.compute(runs)
-    timing["ship"] = time.perf_counter() - t0
-    res["aided"] = _aided()
-    timing["aided"] = time.perf_counter() - t0
+    try:
+        # the Monte Carlo's worker processes serve the real filter's too (aided), then end
+        res["monte_carlo"] = _monte_carlo(scenarios)
+        timing["monte_carlo"] = time.perf_counter() - t0
+        res["beyond"] = _beyond(scenarios)
+        timing["beyond"] = time.perf_counter() - t0
+        timing["truth"] = time.perf_counter() - t0
+        res["ship"] = ship.compute(runs)
+        timing["ship"] = time.perf_counter() - t0
+        res["aided"] = _aided()
+        timing["aided"] = time.perf_counter() - t0
+    finally:
+        _shutdown_monte_carlo_pool()
     from . import tolerances
     res["tolerances"] = tolerances.compute()
     timing["tolerances"] = time.perf_counter() - t0
@@ -512,6 +516,12 @@ def _compute(stage: Callable[[str], object], runs: "ShipRuns | None") -> dict[st
     res["settings"] = {k: _settings_of(sc) for k, sc in scenarios.items()}
     res["compute_seconds"] = time.perf_counter() - t0
     return res
+
+
+def _shutdown_monte_carlo_pool() -> None:
+    if _truth_available():
+        from ..truth.montecarlo import shutdown_pool
+        shutdown_pool()
 
 
 def _aided() -> dict[str, Any] | None:
@@ -565,11 +575,8 @@ MC_RUNS, MC_HOURS, MC_RATE_HZ, MC_SEED = 60, 24.0, 10.0, 2026
 def _monte_carlo(scenarios: Mapping[str, "Scenario"]) -> list[list[object]]:
     """Monte Carlo of the truth simulator (errors drawn with the stated values
     as sigmas, plus the noises) against the linear covariance at 24 h."""
-    from ..truth.montecarlo import monte_carlo, shutdown_pool
-    try:
-        return _monte_carlo_rows(scenarios, monte_carlo)
-    finally:
-        shutdown_pool()         # the report starts other workers later: none left idle meanwhile
+    from ..truth.montecarlo import monte_carlo
+    return _monte_carlo_rows(scenarios, monte_carlo)
 
 
 def _monte_carlo_rows(scenarios: Mapping[str, "Scenario"], monte_carlo: Callable[..., Any]) -> list[list[object]]:
