@@ -451,9 +451,10 @@ def _sensitivity(scenarios: Mapping[str, "Scenario"]) -> list[list[object]]:
 def compute(progress: Callable[[str], object] | None = None) -> dict[str, Any]:
     """Every number of the paper report (a dict of plain data).
 
-    The ships' truth runs (:mod:`rinscov.report.ship`, minutes of CPU) start
-    first on worker processes, when they pay, and run beside everything
-    else; they are collected at the end."""
+    The deterministic truth runs, the paper scenarios' (:func:`_truth_tasks`)
+    and the ships' (:func:`rinscov.report.ship.truth_tasks`), about two
+    minutes of CPU, start first on worker processes, when they pay, and run
+    beside the linear work; they are collected where they are needed."""
     stage = progress or (lambda name: None)
     from . import ship
     runs = ship.TruthRuns({**_truth_tasks(), **ship.truth_tasks()}) if _truth_available() else None

@@ -1492,6 +1492,7 @@ def run_fused(i0, n, fs, vch, kind, vf, mfl, mint, pc, geo, Fpow, mst, ms, ep, e
             comp_b = True
     for ii in range(n):
         i = i0 + ii
+        # the sample's start as in run_single, inline in both (flat loops: see run)
         a = i / fs
         b = (i + 1) / fs
         dt = b - a
