@@ -375,9 +375,9 @@ def test_builtin_marine_scenarios_match_truth(name):
 def test_the_reports_ship_truth_rate_holds_against_100_hz():
     """The paper report's ship truth runs (rinscov.report.ship: 25 Hz,
     three-sample) against 100 Hz two-sample, 6 h of the EM-log damped ship
-    in its seaway: within 1 cm and 1e-3 arcsec (3 mm and 1.4e-4 arcsec
+    in its seaway: within 1 cm and 1e-3 arcsec (1.6 mm and 1.3e-4 arcsec
     measured; 1.1 cm over 72 h).  The check can fail: at 10 Hz two-sample
-    the same run is off by more than ten times as much."""
+    the same run is 0.84 m off, more than ten times the bound."""
     from rinscov.report import ship
     sc = replace(load(model("scenarios", "ship_joint_em_log.toml")), aiding=None)
 

@@ -546,6 +546,7 @@ def _truth_tasks() -> dict[str, "TruthTask"]:
     curves: {key or key/30min: task}, the long ones first (they start
     first, on the report's worker processes: :class:`rinscov.report.ship.TruthRuns`)."""
     out: dict[str, TruthTask] = {}
+    # 60 s: the scenarios' output step
     for key in TRUTH_KEYS + ("4pos_2.2", "6pos_2.2"):
         out[key] = (_scenario_path(key), TRUTH_RATE_HZ, TRUTH_HOURS, "two-sample", 60.0)
     for key in TRUTH_KEYS:

@@ -47,7 +47,7 @@ TRUTH_ALGORITHM = "three-sample"
 of ``ship_joint_em_log.toml`` (and of ``ship_joint_lever_arms.toml``) it
 differs from 100 Hz with the two-sample algorithm by 1.1 cm and 2e-4 arcsec,
 against 5 m at 10 Hz two-sample; it costs a quarter of it
-(``tests/test_report_ship.py`` checks 6 h)."""
+(``tests/test_damping.py`` checks 6 h)."""
 TRUTH_HOURS = 72.0
 TRUTH_OUTPUT_S = 60.0        # every output minute compared, as for the paper scenarios
 GRID_S = 600.0               # linear curves: one point per rotation cycle (10 min)
@@ -145,8 +145,8 @@ def _warm() -> None:
 _POOL = parallel.ProcessPool(_warm)
 TRUTH_SAMPLES_PER_SECOND = 1.0e6
 """Truth throughput of one core on the ships, IMU samples per second (two
-IMUs, sea-state motion: about 45 s of CPU for 72 h at 100 Hz,
-``scripts/bench_marine.py``)."""
+IMUs, sea-state motion: about 13 s of CPU for 72 h at 25 Hz, three-sample;
+the workers' estimate only)."""
 
 
 class TruthRuns:
